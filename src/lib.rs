@@ -1,0 +1,4 @@
+#![warn(clippy::unwrap_used)]
+pub mod geo;
+pub mod nmea;
+pub mod time;
