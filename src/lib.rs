@@ -1,4 +1,27 @@
+//! navgate: a gateway between a low-cost GPS receiver and an unmodified car navigator.
+//!
+//! # Layout
+//! Pure core (no tokio, no files, no sockets; values in, values out):
+//! - [`nmea`]: byte framer, sentence parser (→ [`nmea::GpsFix`]), emitter of corrected sentences.
+//! - [`geo`]: WGS84 ↔ ECEF ↔ local ENU tangent plane.
+//! - [`time`]: monotonic [`time::Timestamp`] (ns) and the advancing output UTC clock.
+//! - [`gateway`]: the output policy: which fix kind, which sentences, when (pass-through today,
+//!   fused estimates from the SLAM steps later).
+//!
+//! Edge (I/O, threads):
+//! - [`config`]: embedded commented defaults → file → `NAVGATE_*` env → CLI flags.
+//! - [`sensors`]: GPS byte sources (serial, pty, FIFO, file) with reconnect.
+//! - [`outputs`]: the navigator port: non-blocking writes that drop stale sentences.
+//! - [`pipeline`]: the only place that wires sources → core loop thread → sinks.
+//! - [`cli`]: the command-line contract (`navgate run|demo|nmea check|...`).
 #![warn(clippy::unwrap_used)]
+
+pub mod cli;
+pub mod config;
+pub mod gateway;
 pub mod geo;
 pub mod nmea;
+pub mod outputs;
+pub mod pipeline;
+pub mod sensors;
 pub mod time;

@@ -206,9 +206,7 @@ impl FixAccumulator {
         let tod = time_of(s);
         if let (Some(tod), Some(cur)) = (tod, self.cur.as_ref()) {
             if cur.fix.time_of_day.is_some_and(|c| c != tod) {
-                self.closer = cur
-                    .last
-                    .and_then(|k| cur.counts.iter().find(|(c, _)| *c == k).copied());
+                self.learn_closer();
                 out.extend(self.complete());
             }
         }
@@ -243,6 +241,15 @@ impl FixAccumulator {
         self.complete()
     }
 
+    /// The epoch in progress ends a receiver cycle: remember its last sentence and count.
+    fn learn_closer(&mut self) {
+        if let Some(cur) = &self.cur {
+            self.closer = cur
+                .last
+                .and_then(|k| cur.counts.iter().find(|(c, _)| *c == k).copied());
+        }
+    }
+
     /// Ends the epoch in progress if its last sentence is older than `idle_ns` at `t`.
     pub fn flush_if_idle(&mut self, t: Timestamp, idle_ns: i64) -> Option<GpsFix> {
         let stale = self
@@ -250,15 +257,25 @@ impl FixAccumulator {
             .as_ref()
             .is_some_and(|e| t.since_ns(e.fix.t) > idle_ns);
         if stale {
+            // Silence after the last sentence marks the end of the receiver's cycle too.
+            self.learn_closer();
             self.complete()
         } else {
             None
         }
     }
 
-    fn complete(&mut self) -> Option<GpsFix> {
-        let e = self.cur.take()?;
-        let mut fix = e.fix;
+    /// The epoch in progress as [`Self::flush`] would return it now (quality, validity and date
+    /// resolved) without ending it; `None` between epochs. Clones: for tests and diagnostics.
+    pub fn peek(&self) -> Option<GpsFix> {
+        let e = self.cur.as_ref()?;
+        let mut fix = e.fix.clone();
+        self.resolve(e, &mut fix);
+        Some(fix)
+    }
+
+    /// Derives the epoch-level fields of `fix` (the fix of epoch `e`).
+    fn resolve(&self, e: &Epoch, fix: &mut GpsFix) {
         fix.quality = e
             .gga_quality
             .or(e.other_quality)
@@ -280,6 +297,15 @@ impl FixAccumulator {
                     let rolled = tod < last_tod && (last_tod - tod) > Duration::hours(12);
                     Some(if rolled { d.succ_opt().unwrap_or(d) } else { d })
                 });
+        }
+    }
+
+    fn complete(&mut self) -> Option<GpsFix> {
+        let mut e = self.cur.take()?;
+        let t = e.fix.t;
+        let mut fix = std::mem::replace(&mut e.fix, GpsFix::empty(t));
+        self.resolve(&e, &mut fix);
+        if let Some(tod) = fix.time_of_day {
             if let Some(d) = fix.date {
                 self.last_date = Some((d, tod));
             }

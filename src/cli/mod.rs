@@ -1,0 +1,117 @@
+//! The command-line contract: `navgate run | demo | nmea check`. Machine-readable commands end
+//! with one JSON object on the last line. Names and flags are stable once released.
+
+mod check;
+mod demo;
+mod run;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "navgate",
+    version,
+    about = "GPS + stereo-vision gateway: corrected NMEA for an unmodified car navigator"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the gateway: receiver → corrected NMEA → navigator, until SIGINT/SIGTERM.
+    Run(RunArgs),
+    /// Replay a real drive through the gateway into a pty and print the fixes it emits.
+    Demo(DemoArgs),
+    /// NMEA tools.
+    Nmea {
+        #[command(subcommand)]
+        command: NmeaCommand,
+    },
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Config file (TOML); layered over the built-in default, under NAVGATE_* env and flags.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Receiver: serial device, pty, FIFO, or a log file (replayed on a 9600-baud fake clock).
+    #[arg(long, value_name = "PATH")]
+    pub gps: Option<PathBuf>,
+    /// Navigator port: serial device, pty, FIFO, capture file, or "-" for stdout.
+    #[arg(long, value_name = "PATH")]
+    pub nmea_out: Option<String>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    /// Receiver log to replay (default: a real drive from ../shared/data if present, else the
+    /// built-in gpsd regression log).
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
+    /// Replay speed factor (1 = real time).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Also write the corrected NMEA to this path (the pty is always created).
+    #[arg(long, value_name = "PATH")]
+    pub nmea_out: Option<String>,
+    /// Stop after this many seconds of log time (default: the whole log).
+    #[arg(long, value_name = "S")]
+    pub seconds: Option<f64>,
+    /// Config file layered over the built-in default.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum NmeaCommand {
+    /// Parse NMEA logs: per-file counts (sentences, ok, bad by reason, fixes); last line JSON.
+    Check {
+        /// Log files (raw NMEA; bytes outside `$`/`!` lines, such as `#` comments, are skipped).
+        #[arg(required = true, value_name = "FILE")]
+        files: Vec<PathBuf>,
+        /// Accept sentences without a checksum.
+        #[arg(long)]
+        allow_missing_checksum: bool,
+    },
+}
+
+/// Entry point of the binary: parses, dispatches, and turns errors into exit code 1 (usage
+/// errors: 2, from clap).
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Demo(args) => demo::demo(args),
+        Command::Nmea {
+            command:
+                NmeaCommand::Check {
+                    files,
+                    allow_missing_checksum,
+                },
+        } => check::check(&files, allow_missing_checksum),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("navgate: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Sets up `tracing` to stderr with the config's filter (RUST_LOG overrides).
+pub(crate) fn init_logging(level: &str) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .or_else(|_| tracing_subscriber::EnvFilter::try_new(level))
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    use std::io::IsTerminal;
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(std::io::stderr().is_terminal())
+        .with_writer(std::io::stderr)
+        .try_init();
+}

@@ -1,0 +1,82 @@
+//! [`GatewayCore`]: decoder → epochs → output policy, as one value.
+
+use super::{Gateway, GatewayConfig, OutputCycle};
+use crate::nmea::{BadSentence, Decoder, FixAccumulator, GpsFix, NmeaStats};
+use crate::time::Timestamp;
+use chrono::NaiveDate;
+
+/// Everything the real-time loop does with receiver bytes, as a value: decoder → epochs →
+/// output policy. The pipeline thread and the golden replay drive the same code.
+#[derive(Debug)]
+pub struct GatewayCore {
+    pub decoder: Decoder,
+    pub epochs: FixAccumulator,
+    pub gateway: Gateway,
+    fixes: Vec<GpsFix>,
+    /// Called with each rejected line (for logging); `None` ignores them.
+    pub last_bad: Option<BadSentence>,
+}
+
+/// An epoch in progress is closed after this much silence (receivers whose cycle end is not
+/// learned yet, or that stopped mid-epoch).
+pub const EPOCH_IDLE_NS: i64 = 300_000_000;
+
+impl GatewayCore {
+    pub fn new(cfg: GatewayConfig, date_hint: Option<NaiveDate>) -> Self {
+        Self {
+            decoder: Decoder::new(cfg.allow_missing_checksum),
+            epochs: FixAccumulator::new(),
+            gateway: Gateway::new(cfg, date_hint),
+            fixes: Vec::new(),
+            last_bad: None,
+        }
+    }
+
+    /// Receiver bytes read at `t`; every cycle they complete is appended to `out`.
+    pub fn push_bytes(&mut self, t: Timestamp, bytes: &[u8], out: &mut Vec<OutputCycle>) {
+        let (epochs, fixes, last_bad) = (&mut self.epochs, &mut self.fixes, &mut self.last_bad);
+        self.decoder.push(bytes, |r| match r {
+            Ok(s) => epochs.push(&s, t, fixes),
+            Err(bad) => *last_bad = Some(bad),
+        });
+        self.emit_fixes(t, out);
+    }
+
+    /// Clock tick at `t`: closes an idle epoch, then emits a cycle if one is due.
+    pub fn tick(&mut self, t: Timestamp, out: &mut Vec<OutputCycle>) {
+        if let Some(f) = self.epochs.flush_if_idle(t, EPOCH_IDLE_NS) {
+            self.fixes.push(f);
+            self.emit_fixes(t, out);
+        }
+        out.extend(self.gateway.on_tick(t));
+    }
+
+    /// End of the input stream: the pending line and epoch are processed.
+    pub fn finish(&mut self, t: Timestamp, out: &mut Vec<OutputCycle>) {
+        let (epochs, fixes, last_bad) = (&mut self.epochs, &mut self.fixes, &mut self.last_bad);
+        self.decoder.finish(|r| match r {
+            Ok(s) => epochs.push(&s, t, fixes),
+            Err(bad) => *last_bad = Some(bad),
+        });
+        self.fixes.extend(self.epochs.flush());
+        self.emit_fixes(t, out);
+    }
+
+    /// When [`GatewayCore::tick`] next has work.
+    pub fn next_deadline(&self) -> Option<Timestamp> {
+        self.gateway.next_deadline()
+    }
+
+    pub fn stats(&self) -> NmeaStats {
+        NmeaStats {
+            fixes: self.epochs.stats.epochs,
+            ..self.decoder.stats
+        }
+    }
+
+    fn emit_fixes(&mut self, now: Timestamp, out: &mut Vec<OutputCycle>) {
+        for f in self.fixes.drain(..) {
+            out.extend(self.gateway.on_fix(f, now));
+        }
+    }
+}

@@ -1,0 +1,275 @@
+//! The output policy, sans I/O: receiver bytes and clock ticks in, output cycles out.
+//!
+//! Pass-through (camera `none`): each receiver epoch is validated and re-emitted at once as a
+//! cycle of our sentences; between epochs a cycle is due at most `1.25 / rate_hz` after the last
+//! one, repeating the latest fix while it is younger than `fix_timeout_ms`, then `none`
+//! (quality 0 / RMC V) so the navigator shows the outage. Nothing is extrapolated: position
+//! estimates during outages come from the SLAM levels. Output UTC always advances
+//! ([`OutputClock`]).
+
+mod core;
+mod replay;
+
+pub use self::core::{GatewayCore, EPOCH_IDLE_NS};
+pub use replay::{replay, ReplayEvent};
+
+use crate::nmea::{EmitConfig, FixKind, FixQuality, GpsFix, OutputFix, OutputSigma};
+use crate::time::{OutputClock, Timestamp};
+use chrono::NaiveDate;
+
+/// Options of the output policy (from the `[output]` and `[gps]` config sections).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GatewayConfig {
+    pub emit: EmitConfig,
+    /// Output cycles per second: 1, 2, 5 or 10.
+    pub rate_hz: u32,
+    /// A fix older than this is not repeated; the cycle reports `none`.
+    pub fix_timeout_ms: i64,
+    /// User equivalent range error: `sqrt(σx² + σy²) = HDOP · UERE` (thesis 5.22-5.23) when the
+    /// receiver sends no GST.
+    pub uere_m: f64,
+    /// Accept sentences without `*hh`.
+    pub allow_missing_checksum: bool,
+}
+
+/// One output cycle: the fix it reports and its sentences (each ending `\r\n`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputCycle {
+    pub t: Timestamp,
+    pub fix: OutputFix,
+    pub sentences: Vec<String>,
+}
+
+/// Counters of emitted cycles by kind.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct GatewayStats {
+    pub cycles: u64,
+    pub gps: u64,
+    pub fused: u64,
+    pub estimated: u64,
+    pub none: u64,
+    /// Receiver epochs not emitted because they came faster than the output rate.
+    pub decimated: u64,
+}
+
+/// Fix kind for a receiver epoch re-emitted as it is.
+pub fn passthrough_kind(fix: &GpsFix) -> FixKind {
+    match fix.quality {
+        _ if !fix.valid => FixKind::None,
+        FixQuality::Estimated => FixKind::Estimated,
+        q if q.is_measured() => FixKind::Gps,
+        _ => FixKind::None,
+    }
+}
+
+/// σ per axis from GST when present, else `HDOP · UERE / √2` on each horizontal axis.
+pub fn fix_sigma(fix: &GpsFix, uere_m: f64) -> Option<OutputSigma> {
+    if let Some(g) = fix.sigma {
+        return Some(OutputSigma {
+            lat_m: g.lat_m,
+            lon_m: g.lon_m,
+            alt_m: g.alt_m,
+        });
+    }
+    let per_axis = fix.hdop? * uere_m / std::f64::consts::SQRT_2;
+    Some(OutputSigma {
+        lat_m: per_axis,
+        lon_m: per_axis,
+        alt_m: fix.vdop.map(|v| v * uere_m),
+    })
+}
+
+/// The output scheduler and its clock.
+#[derive(Debug)]
+pub struct Gateway {
+    cfg: GatewayConfig,
+    clock: OutputClock,
+    latest: Option<GpsFix>,
+    latest_unsent: bool,
+    last_emit: Option<Timestamp>,
+    last_fix_emit: Option<Timestamp>,
+    last_fix_slot: Option<i64>,
+    receiver_interval_ns: Option<i64>,
+    date_hint: Option<NaiveDate>,
+    pub stats: GatewayStats,
+}
+
+impl Gateway {
+    /// `date_hint`: the date to use for receivers that never send one (GGA only).
+    pub fn new(cfg: GatewayConfig, date_hint: Option<NaiveDate>) -> Self {
+        Self {
+            cfg,
+            clock: OutputClock::new(10),
+            latest: None,
+            latest_unsent: false,
+            last_emit: None,
+            last_fix_emit: None,
+            last_fix_slot: None,
+            receiver_interval_ns: None,
+            date_hint,
+            stats: GatewayStats::default(),
+        }
+    }
+
+    fn period_ns(&self) -> i64 {
+        1_000_000_000 / i64::from(self.cfg.rate_hz.max(1))
+    }
+
+    /// When the next cycle is due if no fix arrives first: one period after the last cycle, or up
+    /// to a quarter period later when the receiver's next epoch is expected by then (so a tick
+    /// does not go out just before the fix it would duplicate).
+    pub fn next_deadline(&self) -> Option<Timestamp> {
+        let last = self.last_emit?;
+        let p = self.period_ns();
+        let base = last.add_ns(p);
+        let expected = match (&self.latest, self.receiver_interval_ns) {
+            (Some(f), Some(i)) if !self.latest_unsent => Some(f.t.add_ns(i)),
+            _ => None,
+        };
+        Some(match expected {
+            Some(e) if e >= base.add_ns(-p / 4) && e <= base.add_ns(p / 4) => base.add_ns(p / 4),
+            _ => base,
+        })
+    }
+
+    /// Output slot of a fix: its receiver UTC in whole periods (decimates a fast receiver on
+    /// its own time grid, as receivers do), or `None` when it has no time.
+    fn slot(&self, fix: &GpsFix) -> Option<i64> {
+        use chrono::Timelike;
+        let tod = fix.time_of_day?;
+        let ns = i64::from(tod.num_seconds_from_midnight()) * 1_000_000_000
+            + i64::from(tod.nanosecond());
+        Some(ns.div_euclid(self.period_ns()))
+    }
+
+    /// A receiver epoch completed at `now`: emitted at once, unless the previous fix cycle is
+    /// less than ¾ period old (a receiver faster than the output rate), then on the next tick.
+    pub fn on_fix(&mut self, fix: GpsFix, now: Timestamp) -> Option<OutputCycle> {
+        if let Some(tod) = fix.time_of_day {
+            if let Some(date) = fix.date.or(self.date_hint) {
+                self.clock.observe(date.and_time(tod), fix.t);
+            }
+        }
+        if let Some(prev) = &self.latest {
+            let dt = fix.t.since_ns(prev.t);
+            if dt > 0 {
+                self.receiver_interval_ns = Some(dt);
+            }
+        }
+        let slot = self.slot(&fix);
+        let too_soon = match (slot, self.last_fix_slot) {
+            (Some(s), Some(l)) => s == l,
+            _ => self
+                .last_fix_emit
+                .is_some_and(|l| now.since_ns(l) < self.period_ns() * 3 / 4),
+        };
+        if !too_soon {
+            self.last_fix_slot = slot;
+        }
+        if too_soon && self.latest_unsent {
+            self.stats.decimated += 1;
+        }
+        self.latest = Some(fix);
+        self.latest_unsent = true;
+        if too_soon {
+            return None;
+        }
+        Some(self.cycle(now))
+    }
+
+    /// Emits a cycle if one is due at `t`.
+    pub fn on_tick(&mut self, t: Timestamp) -> Option<OutputCycle> {
+        match self.next_deadline() {
+            Some(d) if t >= d => Some(self.cycle(t)),
+            None => Some(self.cycle(t)),
+            _ => None,
+        }
+    }
+
+    fn cycle(&mut self, t: Timestamp) -> OutputCycle {
+        let fresh = self.latest_unsent;
+        let timeout_ns = self.cfg.fix_timeout_ms * 1_000_000;
+        let usable = self
+            .latest
+            .as_ref()
+            .filter(|f| t.since_ns(f.t) <= timeout_ns);
+        // A fresh epoch goes out with its own UTC; other cycles carry it on the monotonic clock.
+        let utc = match usable.filter(|_| fresh) {
+            Some(f) => self.clock.utc_at(f.t),
+            None => self.clock.utc_at(t),
+        };
+        if fresh {
+            self.last_fix_emit = Some(t);
+        }
+        let mut out = match usable {
+            Some(f) => OutputFix {
+                utc,
+                kind: passthrough_kind(f),
+                differential: f.quality.is_differential(),
+                lat_deg: f.lat_deg.unwrap_or(0.0),
+                lon_deg: f.lon_deg.unwrap_or(0.0),
+                alt_msl_m: f.alt_msl_m,
+                geoid_sep_m: f.geoid_sep_m,
+                sats_used: f.sats_used,
+                hdop: f.hdop,
+                pdop: f.pdop,
+                vdop: f.vdop,
+                used_prns: f.used_prns.clone(),
+                speed_mps: f.speed_mps,
+                course_deg: f.course_deg,
+                sigma: fix_sigma(f, self.cfg.uere_m),
+            },
+            None => none_fix(utc),
+        };
+        if out.kind == FixKind::None {
+            out = OutputFix {
+                sats_used: out.sats_used,
+                ..none_fix(utc)
+            };
+        }
+        let empty = Vec::new();
+        let passthrough = match (&self.latest, fresh) {
+            (Some(f), true) => &f.passthrough,
+            _ => &empty,
+        };
+        let mut sentences = Vec::with_capacity(8);
+        self.cfg.emit.emit_cycle(&out, passthrough, &mut sentences);
+        self.latest_unsent = false;
+        self.last_emit = Some(t);
+        self.stats.cycles += 1;
+        match out.kind {
+            FixKind::Gps => self.stats.gps += 1,
+            FixKind::Fused => self.stats.fused += 1,
+            FixKind::Estimated => self.stats.estimated += 1,
+            FixKind::None => self.stats.none += 1,
+        }
+        OutputCycle {
+            t,
+            fix: out,
+            sentences,
+        }
+    }
+}
+
+fn none_fix(utc: Option<chrono::NaiveDateTime>) -> OutputFix {
+    OutputFix {
+        utc,
+        kind: FixKind::None,
+        differential: false,
+        lat_deg: 0.0,
+        lon_deg: 0.0,
+        alt_msl_m: None,
+        geoid_sep_m: None,
+        sats_used: None,
+        hdop: None,
+        pdop: None,
+        vdop: None,
+        used_prns: Vec::new(),
+        speed_mps: None,
+        course_deg: None,
+        sigma: None,
+    }
+}
+
+#[cfg(test)]
+mod tests;

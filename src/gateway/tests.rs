@@ -1,0 +1,193 @@
+use super::*;
+use crate::nmea::{NmeaVersion, SentenceSet, Talker};
+
+fn cfg(rate_hz: u32) -> GatewayConfig {
+    GatewayConfig {
+        emit: EmitConfig {
+            talker: Talker::GP,
+            version: NmeaVersion::V23,
+            sentences: SentenceSet {
+                gga: true,
+                rmc: true,
+                vtg: true,
+                gsa: true,
+                gst: true,
+                ..Default::default()
+            },
+            compat_estimated: false,
+        },
+        rate_hz,
+        fix_timeout_ms: 1500,
+        uere_m: 7.22,
+        allow_missing_checksum: false,
+    }
+}
+
+fn with_cs(body: &str) -> String {
+    let cs = crate::nmea::checksum::xor_checksum(body.as_bytes());
+    format!("${body}*{cs:02X}\r\n")
+}
+
+fn epoch(sec: u32, quality: u8) -> String {
+    let (status, mode) = match quality {
+        0 => ('V', 'N'),
+        6 => ('A', 'E'),
+        _ => ('A', 'A'),
+    };
+    let pos = if quality == 0 {
+        ",,,".to_string()
+    } else {
+        "4807.03800,N,01131.00000,E".to_string()
+    };
+    with_cs(&format!(
+        "GPGGA,1200{sec:02}.00,{pos},{quality},08,0.9,545.4,M,46.9,M,,"
+    )) + &with_cs(&format!(
+        "GPRMC,1200{sec:02}.00,{status},{pos},10.0,84.4,140524,,,{mode}"
+    ))
+}
+
+/// Drives the core with one receiver epoch per second and a tick every 10 ms.
+fn run(core: &mut GatewayCore, epochs: &[(u32, u8)], seconds: i64) -> Vec<OutputCycle> {
+    let mut out = Vec::new();
+    for ms in (0..seconds * 1000).step_by(10) {
+        let t = Timestamp::from_ms(ms);
+        if ms % 1000 == 50 {
+            if let Some((sec, q)) = epochs.iter().find(|(s, _)| i64::from(*s) == ms / 1000) {
+                core.push_bytes(t, epoch(*sec, *q).as_bytes(), &mut out);
+            }
+        }
+        core.tick(t, &mut out);
+    }
+    out
+}
+
+#[test]
+fn each_epoch_is_emitted_when_it_arrives_and_time_always_advances() {
+    let mut core = GatewayCore::new(cfg(1), None);
+    let epochs: Vec<(u32, u8)> = (0..10).map(|s| (s, 1)).collect();
+    let out = run(&mut core, &epochs, 10);
+    let fix_cycles: Vec<_> = out.iter().filter(|c| c.fix.kind == FixKind::Gps).collect();
+    // Epoch 0 closes after 300 ms of silence (cycle end not yet learned); the rest on their RMC.
+    assert_eq!(fix_cycles.len(), 10);
+    assert_eq!(fix_cycles[0].t.as_ns(), 360_000_000);
+    for c in &fix_cycles[1..] {
+        assert_eq!(
+            c.t.as_ns() % 1_000_000_000,
+            50_000_000,
+            "emitted on arrival, not on a tick"
+        );
+    }
+    let times: Vec<_> = out.iter().filter_map(|c| c.fix.utc).collect();
+    assert!(times.windows(2).all(|w| w[1] > w[0]), "{times:?}");
+    assert!(out
+        .iter()
+        .all(|c| c.sentences.iter().all(|s| s.ends_with("\r\n"))));
+}
+
+#[test]
+fn outage_turns_into_none_after_the_timeout_and_keeps_cycling() {
+    let mut core = GatewayCore::new(cfg(1), None);
+    let mut epochs: Vec<(u32, u8)> = (0..5).map(|s| (s, 1)).collect();
+    epochs.extend((5..8).map(|s| (s, 0)));
+    let out = run(&mut core, &epochs, 12);
+    let last_gps = out
+        .iter()
+        .rposition(|c| c.fix.kind == FixKind::Gps)
+        .expect("gps cycles");
+    assert!(out[last_gps + 1..]
+        .iter()
+        .all(|c| c.fix.kind == FixKind::None));
+    // After the receiver goes silent (t = 8 s) cycles continue at ≤ 1.25 s spacing.
+    let tail: Vec<_> = out.iter().filter(|c| c.t.as_ns() > 8_000_000_000).collect();
+    assert!(tail.len() >= 3, "{}", tail.len());
+    assert!(tail
+        .windows(2)
+        .all(|w| w[1].t.since_ns(w[0].t) <= 1_250_000_000));
+    let none = &tail[0].sentences;
+    assert!(none[0].contains(",0,"), "{none:?}");
+    assert!(none
+        .iter()
+        .any(|s| s.starts_with("$GPRMC") && s.contains(",V,")));
+    assert!(
+        tail.iter().all(|c| c.fix.utc.is_some()),
+        "time continues on the monotonic clock"
+    );
+}
+
+#[test]
+fn five_hz_output_from_a_one_hz_receiver() {
+    let mut core = GatewayCore::new(cfg(5), None);
+    let epochs: Vec<(u32, u8)> = (0..10).map(|s| (s, 1)).collect();
+    let out = run(&mut core, &epochs, 10);
+    let in_window = out
+        .iter()
+        .filter(|c| (2_000_000_000..8_000_000_000).contains(&c.t.as_ns()))
+        .count();
+    assert!((28..=31).contains(&in_window), "{in_window} cycles in 6 s");
+}
+
+#[test]
+fn receiver_estimated_fix_is_passed_on_as_estimated() {
+    let mut core = GatewayCore::new(cfg(1), None);
+    let out = run(&mut core, &[(0, 6), (1, 6), (2, 6)], 3);
+    assert!(out.iter().any(|c| c.fix.kind == FixKind::Estimated));
+    let est = out
+        .iter()
+        .find(|c| c.fix.kind == FixKind::Estimated)
+        .expect("estimated");
+    assert!(est.sentences[0].contains(",6,08,"), "{:?}", est.sentences);
+}
+
+#[test]
+fn fast_receiver_is_decimated_to_the_output_rate() {
+    let mut core = GatewayCore::new(cfg(1), None);
+    let mut out = Vec::new();
+    for i in 0..50u32 {
+        let t = Timestamp::from_ms(i64::from(i) * 100);
+        let body = format!(
+            "GPGGA,1200{:02}.{:01}0,4807.03800,N,01131.00000,E,1,08,0.9,545.4,M,46.9,M,,",
+            i / 10,
+            i % 10
+        );
+        core.push_bytes(t, with_cs(&body).as_bytes(), &mut out);
+        core.tick(t, &mut out);
+    }
+    assert!((4..=6).contains(&out.len()), "{} cycles in 5 s", out.len());
+    assert!(core.gateway.stats.decimated > 30);
+}
+
+#[test]
+fn sigma_from_hdop_when_no_gst() {
+    let mut core = GatewayCore::new(cfg(1), None);
+    let out = run(&mut core, &[(0, 1), (1, 1)], 2);
+    let gps = out
+        .iter()
+        .find(|c| c.fix.kind == FixKind::Gps)
+        .expect("gps cycle");
+    let s = gps.fix.sigma.expect("sigma");
+    let expect = 0.9 * 7.22 / std::f64::consts::SQRT_2;
+    assert!((s.lat_m - expect).abs() < 1e-4);
+    assert!(gps.sentences.iter().any(|l| l.starts_with("$GPGST")));
+}
+
+#[test]
+fn gga_only_receiver_uses_the_date_hint() {
+    let date = NaiveDate::from_ymd_opt(2026, 12, 12);
+    let mut core = GatewayCore::new(cfg(1), date);
+    let mut out = Vec::new();
+    for s in 0..3u32 {
+        let body =
+            format!("GPGGA,1200{s:02}.00,4807.03800,N,01131.00000,E,1,08,0.9,545.4,M,46.9,M,,");
+        core.push_bytes(
+            Timestamp::from_ms(i64::from(s) * 1000),
+            with_cs(&body).as_bytes(),
+            &mut out,
+        );
+    }
+    let c = out.first().expect("cycle");
+    assert_eq!(c.fix.utc.map(|u| u.date()), date);
+    assert!(c
+        .sentences
+        .iter()
+        .any(|s| s.starts_with("$GPRMC") && s.contains(",121226,")));
+}

@@ -1,0 +1,210 @@
+//! The only place that wires the stages: GPS source thread → core loop thread → navigator port.
+//!
+//! ```text
+//! sensors::gps_serial ──SourceEvent (bounded 64, blocking send: GPS data is never dropped)──▶
+//!   "navgate-core" thread: GatewayCore (decoder → epochs → output policy), ticks every ≤ 10 ms
+//!   ──Cycle (bounded 4, try_send: a stale cycle is dropped and counted)──▶ outputs::nmea_port
+//! ```
+//! A regular file as GPS input is replayed on the 9600-baud fake clock of
+//! [`crate::gateway::replay`] (deterministic, as fast as the machine goes).
+
+use crate::config::Config;
+use crate::gateway::{replay, GatewayCore, GatewayStats, OutputCycle, ReplayEvent};
+use crate::nmea::NmeaStats;
+use crate::outputs::nmea_port::{Cycle, NmeaOutput, OutputCounters, OutputTarget};
+use crate::sensors::gps_serial::{spawn_gps_reader, GpsInputSpec, SourceEvent};
+use crate::time::Timestamp;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Capacity of the source → core channel (chunks of ≤ 4 KiB).
+const SOURCE_QUEUE: usize = 64;
+/// Longest the core sleeps between ticks.
+const MAX_WAIT: Duration = Duration::from_millis(10);
+/// In a file replay the core outpaces any port: wait this long for room before dropping.
+const REPLAY_SEND_TIMEOUT: Duration = Duration::from_secs(2);
+
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error("GPS input: {0}")]
+    Source(#[from] crate::sensors::SensorError),
+    #[error("navigator output: {0}")]
+    Output(#[from] crate::outputs::OutputError),
+    #[error("cannot start the {0} thread: {1}")]
+    Thread(&'static str, std::io::Error),
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// What the pipeline reports while it runs (for the CLI's live lines).
+#[derive(Debug, Clone)]
+pub enum PipelineEvent {
+    Cycle(Box<OutputCycle>),
+    SourceOpened(String),
+    SourceLost(String),
+    SourceEnded,
+}
+
+/// Totals at the end of a run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    pub nmea: NmeaStats,
+    pub gateway: GatewayStats,
+    pub sentences_written: u64,
+    pub sentences_dropped: u64,
+    pub output_reopens: u64,
+}
+
+/// Where the pipeline reads and writes.
+pub struct PipelineIo {
+    pub gps: PathBuf,
+    pub output: OutputTarget,
+}
+
+/// Output target for a config path: "-" is stdout.
+pub fn output_target(path: &str, baud: u32) -> OutputTarget {
+    if path == "-" {
+        OutputTarget::Stdout
+    } else {
+        OutputTarget::Path {
+            path: PathBuf::from(path),
+            baud,
+        }
+    }
+}
+
+/// Runs until `shutdown` is set, or the GPS input (a file) ends. `on_event` is called on the
+/// core thread; keep it short.
+pub fn run(
+    cfg: &Config,
+    io: PipelineIo,
+    shutdown: Arc<AtomicBool>,
+    mut on_event: impl FnMut(PipelineEvent) + Send + 'static,
+) -> Result<RunSummary, PipelineError> {
+    // The core stops on `shutdown`; the reader and the writer have their own flags, set after
+    // the core has stopped, so the writer can first finish what is queued.
+    let writer_stop = Arc::new(AtomicBool::new(false));
+    let reader_stop = Arc::new(AtomicBool::new(false));
+    let counters = Arc::new(OutputCounters::default());
+    let (output, writer) = NmeaOutput::spawn(io.output, counters.clone(), writer_stop.clone())?;
+    let date_hint = Some(chrono::Utc::now().date_naive());
+    let mut core = GatewayCore::new(cfg.gateway(), date_hint);
+
+    let is_file = std::fs::metadata(&io.gps)
+        .map(|m| m.is_file())
+        .unwrap_or(false);
+    if is_file {
+        let bytes = std::fs::read(&io.gps).map_err(|source| PipelineError::Read {
+            path: io.gps.clone(),
+            source,
+        })?;
+        on_event(PipelineEvent::SourceOpened(io.gps.display().to_string()));
+        replay(
+            &mut core,
+            Timestamp::now(),
+            &bytes,
+            cfg.gps.baud,
+            3_000_000_000,
+            |ev| {
+                if let ReplayEvent::Cycle(c) = ev {
+                    let c = *c;
+                    output.send_wait(
+                        Cycle {
+                            t: c.t,
+                            sentences: c.sentences.clone(),
+                        },
+                        REPLAY_SEND_TIMEOUT,
+                    );
+                    on_event(PipelineEvent::Cycle(Box::new(c)));
+                }
+            },
+        );
+        on_event(PipelineEvent::SourceEnded);
+        return Ok(finish(core, output, writer, counters, writer_stop));
+    }
+
+    let (tx, rx) = crossbeam_channel::bounded(SOURCE_QUEUE);
+    let spec = GpsInputSpec {
+        path: io.gps.clone(),
+        baud: cfg.gps.baud,
+    };
+    let reader = spawn_gps_reader(spec, tx, reader_stop.clone())?;
+    let core_shutdown = shutdown.clone();
+    let core_thread = std::thread::Builder::new()
+        .name("navgate-core".into())
+        .spawn(move || {
+            let mut cycles = Vec::new();
+            while !core_shutdown.load(Ordering::Relaxed) {
+                let now = Timestamp::now();
+                let wait = core
+                    .next_deadline()
+                    .map(|d| Duration::from_nanos(d.since_ns(now).clamp(0, MAX_WAIT.as_nanos() as i64) as u64))
+                    .unwrap_or(MAX_WAIT);
+                match rx.recv_timeout(wait) {
+                    Ok(SourceEvent::Data(chunk)) => core.push_bytes(chunk.t, &chunk.bytes, &mut cycles),
+                    Ok(SourceEvent::Opened { kind }) => {
+                        tracing::info!(?kind, "GPS input open");
+                        on_event(PipelineEvent::SourceOpened(format!("{kind:?}")));
+                    }
+                    Ok(SourceEvent::Disconnected { reason }) => {
+                        on_event(PipelineEvent::SourceLost(reason));
+                    }
+                    Ok(SourceEvent::Eof) => {
+                        core.finish(Timestamp::now(), &mut cycles);
+                        on_event(PipelineEvent::SourceEnded);
+                    }
+                    Err(crossbeam_channel::RecvTimeoutError::Timeout) => {}
+                    Err(crossbeam_channel::RecvTimeoutError::Disconnected) => break,
+                }
+                if let Some(bad) = core.last_bad.take() {
+                    tracing::debug!(reason = bad.reason.as_str(), detail = bad.detail, text = %bad.text, "bad sentence skipped");
+                }
+                core.tick(Timestamp::now(), &mut cycles);
+                for c in cycles.drain(..) {
+                    output.send(Cycle { t: c.t, sentences: c.sentences.clone() });
+                    on_event(PipelineEvent::Cycle(Box::new(c)));
+                }
+            }
+            (core, output)
+        })
+        .map_err(|e| PipelineError::Thread("core", e))?;
+    let joined = core_thread.join();
+    reader_stop.store(true, Ordering::Relaxed);
+    let _ = reader.join();
+    match joined {
+        Ok((core, output)) => Ok(finish(core, output, writer, counters, writer_stop)),
+        Err(_) => {
+            writer_stop.store(true, Ordering::Relaxed);
+            let _ = writer.join();
+            Err(PipelineError::Thread(
+                "core",
+                std::io::Error::other("core thread panicked"),
+            ))
+        }
+    }
+}
+
+fn finish(
+    core: GatewayCore,
+    output: NmeaOutput,
+    writer: std::thread::JoinHandle<()>,
+    counters: Arc<OutputCounters>,
+    writer_stop: Arc<AtomicBool>,
+) -> RunSummary {
+    // Dropping the sender lets the writer finish what is queued (it lingers ≤ 500 ms), then exit.
+    drop(output);
+    let _ = writer.join();
+    writer_stop.store(true, Ordering::Relaxed);
+    RunSummary {
+        nmea: core.stats(),
+        gateway: core.gateway.stats,
+        sentences_written: counters.sentences_written.load(Ordering::Relaxed),
+        sentences_dropped: counters.sentences_dropped.load(Ordering::Relaxed),
+        output_reopens: counters.reopens.load(Ordering::Relaxed),
+    }
+}

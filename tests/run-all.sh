@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Everything the project tests, on a clean Debian with Rust: installs the system packages the
+# tests need (when root and missing), then runs the Rust suites and the short fuzz smoke.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_pkgs=()
+command -v gpsd >/dev/null 2>&1 || need_pkgs+=(gpsd)
+command -v gpspipe >/dev/null 2>&1 || need_pkgs+=(gpsd-clients)
+command -v socat >/dev/null 2>&1 || need_pkgs+=(socat)
+if [ ${#need_pkgs[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ]; then
+    echo "== installing ${need_pkgs[*]}"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need_pkgs[@]}"
+  else
+    echo "== not root: cannot install ${need_pkgs[*]}; the tests that need them will say SKIPPED"
+  fi
+fi
+# The packaged gpsd service would hold the port and devices the tests use.
+if command -v systemctl >/dev/null 2>&1; then
+  systemctl stop gpsd.socket gpsd.service >/dev/null 2>&1 || true
+fi
+
+[ -d ../shared/data ] || echo "== ../shared/data not present: the tests that read it will say SKIPPED"
+
+echo "== cargo fmt --check"
+cargo fmt --check
+echo "== cargo clippy"
+cargo clippy --release --all-targets -- -D warnings
+echo "== cargo test --release"
+cargo test --release -- --test-threads 2
+
+echo "== CLI: nmea check over the shared receiver logs"
+if [ -d ../shared/data/nmea_gpsd/logs ]; then
+  cargo run --release --quiet -- nmea check ../shared/data/nmea_gpsd/logs/*.log | tail -n 1
+else
+  echo "SKIPPED: ../shared/data/nmea_gpsd/logs not present"
+fi
+
+echo "== fuzz smoke"
+if [ -x fuzz/smoke.sh ]; then
+  fuzz/smoke.sh
+else
+  echo "SKIPPED: fuzz/smoke.sh not present"
+fi
+echo "== all suites passed"
