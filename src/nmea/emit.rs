@@ -43,7 +43,13 @@ pub enum NmeaVersion {
     V41,
 }
 
-/// Which sentences each output cycle carries, in this order: GGA GLL GSA GSV RMC VTG GST ZDA.
+/// Which sentences each output cycle carries, in this order: RMC VTG GLL GGA GSA GSV GST ZDA.
+///
+/// The order is u-blox's, and it matters: gpsd ends its reporting cycle on the last sentence that
+/// carries a time, and an RMC with status V carries none. With GGA last among the timed sentences
+/// in every cycle, valid or not, gpsd learns one cycle end and reports each fix exactly once
+/// (with RMC last, the first no-fix cycle taught gpsd a second end, and it then reported every
+/// later fix twice: once without track).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SentenceSet {
     pub gga: bool,
@@ -134,6 +140,14 @@ fn push_time(s: &mut String, utc: Option<NaiveDateTime>) {
     }
 }
 
+/// Course over ground in [0, 360) after rounding to 2 decimals (359.996 prints as 0.00).
+fn push_course(s: &mut String, course_deg: Option<f64>) {
+    let c = course_deg
+        .filter(|c| c.is_finite())
+        .map(|c| ((c.rem_euclid(360.0) * 100.0).round() / 100.0) % 360.0);
+    push_opt(s, c, 2);
+}
+
 fn push_opt(s: &mut String, v: Option<f64>, decimals: usize) {
     if let Some(v) = v.filter(|v| v.is_finite()) {
         let _ = write!(s, "{v:.decimals$}");
@@ -174,16 +188,22 @@ impl EmitConfig {
         }
     }
 
-    /// Emits one cycle; `passthrough` holds the receiver's GSA/GSV of a fresh epoch (GSA is
+    /// Emits one cycle, in the [`SentenceSet`] order; `passthrough` holds the receiver's GSA/GSV of a fresh epoch (GSA is
     /// passed only for `gps`/`fused` fixes; otherwise ours, consistent with the fix kind).
     pub fn emit_cycle(&self, f: &OutputFix, passthrough: &[String], out: &mut Vec<String>) {
         let have = f.kind != FixKind::None;
         let set = self.sentences;
-        if set.gga {
-            out.push(self.gga(f, have));
+        if set.rmc {
+            out.push(self.rmc(f, have));
+        }
+        if set.vtg {
+            out.push(self.vtg(f, have));
         }
         if set.gll {
             out.push(self.gll(f, have));
+        }
+        if set.gga {
+            out.push(self.gga(f, have));
         }
         if set.gsa {
             let receiver_gsa: Vec<&String> = passthrough
@@ -203,12 +223,6 @@ impl EmitConfig {
                     .filter(|s| s.get(3..6) == Some("GSV"))
                     .map(|s| format!("{s}\r\n")),
             );
-        }
-        if set.rmc {
-            out.push(self.rmc(f, have));
-        }
-        if set.vtg {
-            out.push(self.vtg(f, have));
         }
         if set.gst && have && f.sigma.is_some() {
             out.push(self.gst(f));
@@ -261,7 +275,7 @@ impl EmitConfig {
             s.push(',');
             push_opt(&mut s, Some(f.speed_mps.unwrap_or(0.0) / MPS_PER_KNOT), 3);
             s.push(',');
-            push_opt(&mut s, f.course_deg, 2);
+            push_course(&mut s, f.course_deg);
         } else {
             s.push_str(",,,,,");
         }
@@ -287,7 +301,7 @@ impl EmitConfig {
     pub fn vtg(&self, f: &OutputFix, have: bool) -> String {
         let mut s = self.start("VTG");
         if have {
-            push_opt(&mut s, f.course_deg, 2);
+            push_course(&mut s, f.course_deg);
             s.push_str(",T,,M,");
             let v = f.speed_mps.unwrap_or(0.0);
             push_opt(&mut s, Some(v / MPS_PER_KNOT), 3);

@@ -190,3 +190,38 @@ fn every_emitted_sentence_parses_as_its_kind() {
     }
     assert_eq!(kinds.len(), 7, "{out:?}");
 }
+
+#[test]
+fn course_wraps_into_0_to_360() {
+    let c = cfg(NmeaVersion::V23);
+    let mut f = fix(FixKind::Gps, 48.1, 11.5);
+    f.course_deg = Some(359.996);
+    assert!(
+        c.rmc(&f, true).contains(",0.00,140524,"),
+        "{}",
+        c.rmc(&f, true)
+    );
+    f.course_deg = Some(-90.0);
+    assert!(c.vtg(&f, true).starts_with("$GPVTG,270.00,T,"));
+}
+
+#[test]
+fn gga_is_the_last_timed_sentence_of_every_cycle() {
+    let c = cfg(NmeaVersion::V41);
+    for kind in [FixKind::Gps, FixKind::Estimated, FixKind::None] {
+        let mut out = Vec::new();
+        c.emit_cycle(&fix(kind, 48.1, 11.5), &[], &mut out);
+        let kinds: Vec<&str> = out.iter().map(|s| &s[3..6]).collect();
+        let gga = kinds.iter().position(|k| *k == "GGA").expect("gga");
+        assert!(
+            kinds[..gga].contains(&"RMC") && kinds[..gga].contains(&"GLL"),
+            "{kinds:?}"
+        );
+        assert!(
+            kinds[gga + 1..]
+                .iter()
+                .all(|k| ["GSA", "GSV", "GST", "ZDA"].contains(k)),
+            "{kinds:?}"
+        );
+    }
+}
