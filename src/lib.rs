@@ -16,6 +16,7 @@
 //! - [`cli`]: the command-line contract (`navgate run|demo|nmea check|...`).
 #![warn(clippy::unwrap_used)]
 
+pub mod camera;
 pub mod cli;
 pub mod config;
 pub mod gateway;
