@@ -25,4 +25,6 @@ pub mod nmea;
 pub mod outputs;
 pub mod pipeline;
 pub mod sensors;
+pub mod sim;
 pub mod time;
+pub mod vision;

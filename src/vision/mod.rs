@@ -1,0 +1,5 @@
+//! Image processing for the SLAM front end. Pure: images in, values out.
+
+pub mod image;
+
+pub use image::GrayImage;
