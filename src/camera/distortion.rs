@@ -42,6 +42,9 @@ impl Distortion {
     /// Inverse of [`Distortion::distort`]: the thesis's fixed-point iteration
     /// `x ← (x_d − δ_t(x)) / (1 + k1 r² + k2 r⁴)` (eq. 4.72-4.73) from `x = x_d`, finished with
     /// Newton steps on `distort(x) − x_d` (the fixed point converges slowly at wide angles).
+    /// Once within `tol` one more Newton step is taken and kept if it lowers the residual; Newton
+    /// converges quadratically, so this squares the residual (a 1e-6 px tolerance ends at machine
+    /// precision, which triangulation and its finite-difference tests rely on).
     /// Returns `None` if it does not converge to `tol` (normalised units).
     pub fn undistort(&self, xd: Vector2<f64>, tol: f64) -> Option<Vector2<f64>> {
         let mut x = xd;
@@ -59,11 +62,24 @@ impl Distortion {
         for _ in 0..20 {
             let err = self.distort(x) - xd;
             if err.norm() < tol {
-                return Some(x);
+                return Some(self.polish(x, xd, err.norm()));
             }
             let j = self.d_distorted_d_normalised(x);
             x -= j.try_inverse()? * err;
         }
         ((self.distort(x) - xd).norm() < tol).then_some(x)
+    }
+
+    /// One Newton step from a converged `x`, kept only if the residual drops below `err_norm`.
+    fn polish(&self, x: Vector2<f64>, xd: Vector2<f64>, err_norm: f64) -> Vector2<f64> {
+        let Some(j_inv) = self.d_distorted_d_normalised(x).try_inverse() else {
+            return x;
+        };
+        let next = x - j_inv * (self.distort(x) - xd);
+        if (self.distort(next) - xd).norm() < err_norm {
+            next
+        } else {
+            x
+        }
     }
 }
