@@ -18,18 +18,29 @@ fn transcript(bytes: &[u8]) -> String {
     let date_hint = chrono::NaiveDate::from_ymd_opt(2000, 1, 1);
     let mut core = GatewayCore::new(cfg.gateway(), date_hint);
     let mut out = String::new();
-    replay(&mut core, Timestamp::from_ns(0), bytes, 9600, 3_000_000_000, |ev| match ev {
-        ReplayEvent::Input(_, line) => {
-            let text = String::from_utf8_lossy(line);
-            let _ = writeln!(out, "< {}", text.trim_end_matches(['\r', '\n']).escape_debug());
-        }
-        ReplayEvent::Cycle(c) => {
-            let _ = writeln!(out, "@ {:.3} {:?}", c.t.as_secs_f64(), c.fix.kind);
-            for s in &c.sentences {
-                let _ = writeln!(out, "> {}", s.trim_end());
+    replay(
+        &mut core,
+        Timestamp::from_ns(0),
+        bytes,
+        9600,
+        3_000_000_000,
+        |ev| match ev {
+            ReplayEvent::Input(_, line) => {
+                let text = String::from_utf8_lossy(line);
+                let _ = writeln!(
+                    out,
+                    "< {}",
+                    text.trim_end_matches(['\r', '\n']).escape_debug()
+                );
             }
-        }
-    });
+            ReplayEvent::Cycle(c) => {
+                let _ = writeln!(out, "@ {:.3} {:?}", c.t.as_secs_f64(), c.fix.kind);
+                for s in &c.sentences {
+                    let _ = writeln!(out, "> {}", s.trim_end());
+                }
+            }
+        },
+    );
     let s = core.stats();
     let g = core.gateway.stats;
     let _ = writeln!(
@@ -55,7 +66,12 @@ fn golden_replays_match_reviewed_chk_files() {
         let bytes = std::fs::read(log).expect("read log");
         let got = transcript(&bytes);
         // Deterministic: a second run gives the same transcript.
-        assert_eq!(got, transcript(&bytes), "{} replay is not deterministic", log.display());
+        assert_eq!(
+            got,
+            transcript(&bytes),
+            "{} replay is not deterministic",
+            log.display()
+        );
         let chk = log.with_extension("chk");
         if bless {
             std::fs::write(&chk, &got).expect("write chk");
@@ -65,7 +81,11 @@ fn golden_replays_match_reviewed_chk_files() {
         match std::fs::read_to_string(&chk) {
             Ok(want) if want == got => println!("ok {}", log.display()),
             Ok(want) => {
-                let line = want.lines().zip(got.lines()).position(|(a, b)| a != b).unwrap_or(0);
+                let line = want
+                    .lines()
+                    .zip(got.lines())
+                    .position(|(a, b)| a != b)
+                    .unwrap_or(0);
                 failures.push(format!(
                     "{}: differs from {} at line {}:\n  want {:?}\n  got  {:?}",
                     log.display(),
@@ -75,7 +95,10 @@ fn golden_replays_match_reviewed_chk_files() {
                     got.lines().nth(line)
                 ));
             }
-            Err(e) => failures.push(format!("{}: {e} (run with BLESS=1 and review)", chk.display())),
+            Err(e) => failures.push(format!(
+                "{}: {e} (run with BLESS=1 and review)",
+                chk.display()
+            )),
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -85,7 +108,10 @@ fn golden_replays_match_reviewed_chk_files() {
 fn transcripts_show_valid_fixes_and_advancing_time() {
     let bytes = std::fs::read(data_dir().join("bt451.nmea")).expect("bt451");
     let t = transcript(&bytes);
-    assert!(t.lines().any(|l| l.starts_with("@ ") && l.ends_with("Gps")), "no gps cycle");
+    assert!(
+        t.lines().any(|l| l.starts_with("@ ") && l.ends_with("Gps")),
+        "no gps cycle"
+    );
     let times: Vec<String> = t
         .lines()
         .filter_map(|l| l.strip_prefix("> $GPGGA,"))
@@ -93,5 +119,8 @@ fn transcripts_show_valid_fixes_and_advancing_time() {
         .filter(|s| !s.is_empty())
         .collect();
     assert!(times.len() > 10);
-    assert!(times.windows(2).all(|w| w[1] > w[0]), "GGA time must advance: {times:?}");
+    assert!(
+        times.windows(2).all(|w| w[1] > w[0]),
+        "GGA time must advance: {times:?}"
+    );
 }

@@ -140,16 +140,22 @@ fn push_time(s: &mut String, utc: Option<NaiveDateTime>) {
     }
 }
 
-/// Course over ground in [0, 360) after rounding to 2 decimals (359.996 prints as 0.00).
+/// Course over ground in [0, 360) after rounding to 2 decimals (359.996 prints as 0.00); absurd
+/// values (≥ 10⁶ degrees) are left empty like any other garbage field.
 fn push_course(s: &mut String, course_deg: Option<f64>) {
     let c = course_deg
-        .filter(|c| c.is_finite())
+        .filter(|c| c.is_finite() && c.abs() < MAX_FIELD)
         .map(|c| ((c.rem_euclid(360.0) * 100.0).round() / 100.0) % 360.0);
     push_opt(s, c, 2);
 }
 
+/// No field here (DOP, metres, knots, km/h, degrees) is ever a million or more: such a value is
+/// garbage and is left empty, which also keeps every sentence within the decoder's 102 characters
+/// (a 3·10³⁸-knot speed from a corrupt RMC once made a 110-character RMC).
+const MAX_FIELD: f64 = 1e6;
+
 fn push_opt(s: &mut String, v: Option<f64>, decimals: usize) {
-    if let Some(v) = v.filter(|v| v.is_finite()) {
+    if let Some(v) = v.filter(|v| v.is_finite() && v.abs() < MAX_FIELD) {
         let _ = write!(s, "{v:.decimals$}");
     }
 }

@@ -225,3 +225,30 @@ fn gga_is_the_last_timed_sentence_of_every_cycle() {
         );
     }
 }
+
+#[test]
+fn absurd_values_are_left_empty_and_every_sentence_still_parses() {
+    let c = cfg(NmeaVersion::V41);
+    let mut f = fix(FixKind::Estimated, -89.999_999, -179.999_999);
+    f.speed_mps = Some(5.1e37);
+    f.course_deg = Some(f64::NAN);
+    f.hdop = Some(f64::INFINITY);
+    f.alt_msl_m = Some(-999_999.99);
+    f.geoid_sep_m = Some(1e300);
+    f.sigma = Some(OutputSigma {
+        lat_m: 1e7,
+        lon_m: 999_999.0,
+        alt_m: Some(f64::NAN),
+    });
+    let mut out = Vec::new();
+    c.emit_cycle(&f, &[], &mut out);
+    let mut framer = Framer::new(false);
+    for l in &out {
+        assert!(l.len() <= 102 + 2, "{l:?}");
+        for raw in framer.push(l.as_bytes()) {
+            parse_sentence(raw.expect("framed")).expect(l);
+        }
+    }
+    let rmc = out.iter().find(|l| l.starts_with("$GPRMC")).expect("rmc");
+    assert!(rmc.contains(",W,,,"), "no speed, no course: {rmc}");
+}

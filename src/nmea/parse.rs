@@ -113,6 +113,13 @@ pub fn parse_sentence(raw: RawSentence) -> Result<Sentence, BadSentence> {
     let Some(kind) = SentenceKind::from_id(&header[2..]) else {
         return Err(unsupported("sentence kind not used by the gateway", &raw));
     };
+    if raw.text.len() > nmea::SENTENCE_MAX_LEN {
+        // The crate's limit, for GSA/GSV too: nothing over-long is passed through to navigators.
+        return Err(field(
+            "longer than the 102 characters the decoder accepts",
+            &raw,
+        ));
+    }
     let fields = body.get(6..).unwrap_or("");
     let parsed = match kind {
         SentenceKind::Gsa => parse_gsa(fields).map(Body::Gsa),
@@ -393,6 +400,11 @@ mod tests {
                 "{off_globe}"
             );
         }
+        let long_gsv = format!("$GPGSV,3,1,12,28,14,150,41{}", ",09,15,254,41".repeat(7));
+        assert_eq!(
+            one(&long_gsv).err().map(|e| e.reason),
+            Some(BadReason::Field)
+        );
         assert_eq!(
             one("$G,1,2").err().map(|e| e.reason),
             Some(BadReason::Field)
