@@ -7,18 +7,25 @@
 //! - [`time`]: monotonic [`time::Timestamp`] (ns) and the advancing output UTC clock.
 //! - [`gateway`]: the output policy: which fix kind, which sentences, when (pass-through today,
 //!   fused estimates from the SLAM steps later).
+//! - [`camera`]: stereo rig model (Brown-Conrady distortion, analytic Jacobians, triangulation,
+//!   epipolar geometry) and calibration file formats (ours, OpenCV, KITTI, EuRoC).
+//! - [`vision`]: grey images and feature detection.
+//! - [`sim`]: the simulated city (scenarios, city builder, route, renderer, GPS error model).
+//! - [`eval`]: scoring a run against ground truth (errors, ATE, drift, outages, report).
 //!
 //! Edge (I/O, threads):
 //! - [`config`]: embedded commented defaults → file → `NAVGATE_*` env → CLI flags.
-//! - [`sensors`]: GPS byte sources (serial, pty, FIFO, file) with reconnect.
+//! - [`sensors`]: GPS byte sources (serial, pty, FIFO, file) with reconnect; dataset readers
+//!   (KITTI, EuRoC, ours) behind `FrameSource`; the simulator's dataset writer.
 //! - [`outputs`]: the navigator port: non-blocking writes that drop stale sentences.
 //! - [`pipeline`]: the only place that wires sources → core loop thread → sinks.
-//! - [`cli`]: the command-line contract (`navgate run|demo|nmea check|...`).
+//! - [`cli`]: the command-line contract (`navgate run|demo|nmea check|sim|eval`).
 #![warn(clippy::unwrap_used)]
 
 pub mod camera;
 pub mod cli;
 pub mod config;
+pub mod eval;
 pub mod gateway;
 pub mod geo;
 pub mod nmea;

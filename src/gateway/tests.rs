@@ -104,7 +104,10 @@ fn outage_turns_into_none_after_the_timeout_and_keeps_cycling() {
         .windows(2)
         .all(|w| w[1].t.since_ns(w[0].t) <= 1_250_000_000));
     let none = &tail[0].sentences;
-    assert!(none[0].contains(",0,"), "{none:?}");
+    assert!(
+        none.iter().any(|s| s.starts_with("$GPGGA") && s.contains(",0,")),
+        "{none:?}"
+    );
     assert!(none
         .iter()
         .any(|s| s.starts_with("$GPRMC") && s.contains(",V,")));
@@ -135,7 +138,11 @@ fn receiver_estimated_fix_is_passed_on_as_estimated() {
         .iter()
         .find(|c| c.fix.kind == FixKind::Estimated)
         .expect("estimated");
-    assert!(est.sentences[0].contains(",6,08,"), "{:?}", est.sentences);
+    assert!(
+        est.sentences.iter().any(|s| s.starts_with("$GPGGA") && s.contains(",6,08,")),
+        "{:?}",
+        est.sentences
+    );
 }
 
 #[test]
