@@ -131,12 +131,10 @@ fn run_between_ptys_survives_garbage_and_stops_on_sigterm() {
         std::fs::read_link(format!("/proc/self/fd/{}", fd.as_raw_fd())).expect("path")
     };
     let (gps_path, nav_path) = (path(&gps.slave), path(&nav.slave));
-    for fd in [&nav.slave] {
-        let mut t = nix::sys::termios::tcgetattr(fd).expect("tcgetattr");
-        nix::sys::termios::cfmakeraw(&mut t);
-        nix::sys::termios::tcsetattr(fd, nix::sys::termios::SetArg::TCSANOW, &t)
-            .expect("tcsetattr");
-    }
+    let mut t = nix::sys::termios::tcgetattr(&nav.slave).expect("tcgetattr");
+    nix::sys::termios::cfmakeraw(&mut t);
+    nix::sys::termios::tcsetattr(&nav.slave, nix::sys::termios::SetArg::TCSANOW, &t)
+        .expect("tcsetattr");
     let mut child = Command::new(BIN)
         .arg("run")
         .arg("--gps")
