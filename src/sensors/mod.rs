@@ -2,7 +2,9 @@
 //!
 //! Also the serial-port helpers (allowed baud rates, raw 8N1 termios) shared with [`crate::outputs`].
 
+pub mod dataset;
 pub mod gps_serial;
+pub mod sim_writer;
 
 pub use gps_serial::{spawn_gps_reader, Chunk, GpsInputSpec, SourceEvent, SourceKind};
 

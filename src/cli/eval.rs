@@ -1,0 +1,58 @@
+//! `navgate eval DATASET --run RUNDIR [--report DIR]`: a run scored against the dataset's ground
+//! truth; a short summary, then one JSON object on the last line.
+
+use super::EvalArgs;
+use crate::eval::run_eval;
+use std::io::Write;
+use std::process::ExitCode;
+
+pub(super) fn eval(args: EvalArgs) -> anyhow::Result<ExitCode> {
+    let (report, out_dir) = run_eval(&args.dataset, &args.run, args.report.as_deref())?;
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    let e = &report.errors;
+    writeln!(
+        out,
+        "frames {} ({}): mean {:.3} m, median {:.3} m, max {:.3} m, ATE {:.3} m",
+        report.matched.len(),
+        if report.aligned {
+            "SE(2)-aligned"
+        } else {
+            "unaligned"
+        },
+        e.mean,
+        e.median,
+        e.max,
+        e.rms
+    )?;
+    if let Some(d) = report.drift_pct {
+        writeln!(
+            out,
+            "drift {d:.3} % over {} segment lengths",
+            report.drift.len()
+        )?;
+    }
+    for (k, o) in report.outages.iter().enumerate() {
+        writeln!(
+            out,
+            "outage {}: {:.1}-{:.1} s, {:.1} m, max error {}",
+            k + 1,
+            o.t_start_s,
+            o.t_end_s,
+            o.distance_m,
+            o.max_error_m.map_or("n/a".into(), |m| format!("{m:.3} m"))
+        )?;
+    }
+    if let Some(t) = report.timing {
+        writeln!(
+            out,
+            "frame time: median {:.3} ms, p99 {:.3} ms",
+            t.median_ms, t.p99_ms
+        )?;
+    }
+    writeln!(out, "report: {}", out_dir.join("report.md").display())?;
+    let mut json = report.to_json();
+    json["report_dir"] = serde_json::Value::String(out_dir.display().to_string());
+    writeln!(out, "{json}")?;
+    Ok(ExitCode::SUCCESS)
+}
