@@ -5,4 +5,18 @@
 //! frames: x right, y down, z forward (as in [`crate::camera`]); the vehicle frame is the left
 //! camera's (thesis §4.2).
 
+pub mod buildings;
+pub mod city;
+pub mod gps_model;
+pub mod grid;
+pub mod lighting;
+pub mod path;
+pub mod render;
+pub mod rng;
+pub mod route;
+pub mod scenario;
 pub mod scene;
+pub mod sky;
+pub mod texture;
+pub mod traffic;
+pub mod truth;

@@ -11,17 +11,26 @@ pub struct GrayImage {
 impl GrayImage {
     /// A `width × height` image filled with `value`.
     pub fn new(width: u32, height: u32, value: u8) -> Self {
-        Self { width, height, data: vec![value; width as usize * height as usize] }
+        Self {
+            width,
+            height,
+            data: vec![value; width as usize * height as usize],
+        }
     }
 
     /// Wraps row-major pixels; `None` if the length is not `width · height`.
     pub fn from_vec(width: u32, height: u32, data: Vec<u8>) -> Option<Self> {
-        (data.len() == width as usize * height as usize).then_some(Self { width, height, data })
+        (data.len() == width as usize * height as usize).then_some(Self {
+            width,
+            height,
+            data,
+        })
     }
 
     /// Pixel at `(x, y)`; `None` outside.
     pub fn get(&self, x: u32, y: u32) -> Option<u8> {
-        (x < self.width && y < self.height).then(|| self.data[y as usize * self.width as usize + x as usize])
+        (x < self.width && y < self.height)
+            .then(|| self.data[y as usize * self.width as usize + x as usize])
     }
 
     /// Sets the pixel at `(x, y)` (ignored outside).
@@ -39,7 +48,11 @@ impl GrayImage {
 
     /// Bilinear sample at sub-pixel `(x, y)` (pixel centres at integers); `None` outside.
     pub fn sample_bilinear(&self, x: f64, y: f64) -> Option<f64> {
-        if !(x >= 0.0 && y >= 0.0 && x <= f64::from(self.width) - 1.0 && y <= f64::from(self.height) - 1.0) {
+        if !(x >= 0.0
+            && y >= 0.0
+            && x <= f64::from(self.width) - 1.0
+            && y <= f64::from(self.height) - 1.0)
+        {
             return None;
         }
         let (x0, y0) = (x.floor() as u32, y.floor() as u32);

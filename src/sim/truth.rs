@@ -1,0 +1,111 @@
+//! Ground truth: the left camera's pose at every frame, in the scenario's ENU frame and as
+//! WGS84 through the fixed geodetic origin ([`LocalTangentPlane`]).
+
+use super::route::Route;
+use crate::geo::{Enu, LocalTangentPlane};
+
+/// One row of `groundtruth.csv`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TruthSample {
+    pub t_s: f64,
+    pub lat_deg: f64,
+    pub lon_deg: f64,
+    pub east_m: f64,
+    pub north_m: f64,
+    /// Camera height above the origin's tangent plane, metres.
+    pub up_m: f64,
+    /// From east, counter-clockwise, radians.
+    pub yaw_rad: f64,
+}
+
+/// Header of `groundtruth.csv`.
+pub const CSV_HEADER: &str = "t,lat,lon,east,north,up,yaw";
+
+impl TruthSample {
+    /// `t,lat,lon,east,north,up,yaw` (9 decimals of a degree ≈ 0.1 mm).
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{:.6},{:.9},{:.9},{:.4},{:.4},{:.4},{:.6}",
+            self.t_s,
+            self.lat_deg,
+            self.lon_deg,
+            self.east_m,
+            self.north_m,
+            self.up_m,
+            self.yaw_rad
+        )
+    }
+}
+
+/// The truth at `t_s`: ENU `(e, n, camera height)`, `wgs84_from_enu` of it, and the yaw.
+pub fn truth_at(route: &Route, ltp: &LocalTangentPlane, t_s: f64) -> TruthSample {
+    let st = route.state(t_s);
+    let enu = Enu::new(st.east_m, st.north_m, route.camera_height_m);
+    let geo = ltp.wgs84_from_enu(enu);
+    TruthSample {
+        t_s,
+        lat_deg: geo.lat_deg,
+        lon_deg: geo.lon_deg,
+        east_m: enu.e_m,
+        north_m: enu.n_m,
+        up_m: enu.u_m,
+        yaw_rad: st.yaw_rad,
+    }
+}
+
+/// One sample per frame `k`, at `t = k / fps`.
+pub fn truth_per_frame(
+    route: &Route,
+    ltp: &LocalTangentPlane,
+    frames: usize,
+    fps: f64,
+) -> Vec<TruthSample> {
+    (0..frames)
+        .map(|k| truth_at(route, ltp, k as f64 / fps))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geo::Wgs84;
+    use crate::sim::grid::Grid;
+    use crate::sim::path::wrap;
+    use crate::sim::scenario::Scenario;
+
+    #[test]
+    fn truth_is_consistent_in_enu_wgs84_and_yaw() {
+        let sc = Scenario::builtin("city-loop")
+            .expect("shipped")
+            .expect("valid");
+        let route = Route::new(&sc, &Grid::new(&sc.city));
+        let o = sc.origin;
+        let ltp = LocalTangentPlane::new(Wgs84::new(o.lat_deg, o.lon_deg, o.h_m)).expect("origin");
+        let fps = 30.0;
+        let rows = truth_per_frame(&route, &ltp, 3000, fps);
+        for w in rows.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let back = ltp.enu_from_wgs84(Wgs84::new(b.lat_deg, b.lon_deg, o.h_m + b.up_m));
+            assert!(
+                (back.e_m - b.east_m).abs() < 0.01 && (back.n_m - b.north_m).abs() < 0.01,
+                "{b:?} vs {back:?}"
+            );
+            let (de, dn) = (b.east_m - a.east_m, b.north_m - a.north_m);
+            if de.hypot(dn) > 0.05 {
+                let mid_yaw = a.yaw_rad + wrap(b.yaw_rad - a.yaw_rad) / 2.0;
+                assert!(
+                    wrap(dn.atan2(de) - mid_yaw).abs() < 0.01,
+                    "yaw {mid_yaw} vs motion at t = {}",
+                    b.t_s
+                );
+            }
+            assert!((b.t_s - a.t_s - 1.0 / fps).abs() < 1e-12);
+        }
+        // A metre east of the origin is ~1/(R cos φ) degrees of longitude.
+        let east = ltp.wgs84_from_enu(Enu::new(1000.0, 0.0, 0.0));
+        let dlon =
+            (east.lon_deg - o.lon_deg).to_radians() * 6_378_137.0 * o.lat_deg.to_radians().cos();
+        assert!((dlon - 1000.0).abs() < 5.0, "{dlon}");
+        assert!(rows[0].csv_row().split(',').count() == CSV_HEADER.split(',').count());
+    }
+}
