@@ -3,7 +3,9 @@
 
 mod check;
 mod demo;
+mod eval;
 mod run;
+mod sim;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -26,6 +28,10 @@ pub enum Command {
     Run(RunArgs),
     /// Replay a real drive through the gateway into a pty and print the fixes it emits.
     Demo(DemoArgs),
+    /// Score a run (trajectory.csv, timing.csv) against a dataset's ground truth; last line JSON.
+    Eval(EvalArgs),
+    /// Render a scenario into a dataset (stereo PNGs, GPS NMEA, ground truth); last line JSON.
+    Sim(SimArgs),
     /// NMEA tools.
     Nmea {
         #[command(subcommand)]
@@ -66,6 +72,42 @@ pub struct DemoArgs {
     pub config: Option<PathBuf>,
 }
 
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// Dataset folder with ground truth (our layout, KITTI odometry or EuRoC ASL).
+    #[arg(value_name = "DATASET")]
+    pub dataset: PathBuf,
+    /// Run folder holding trajectory.csv (and timing.csv if measured).
+    #[arg(long, value_name = "RUNDIR")]
+    pub run: PathBuf,
+    /// Where report.md and trajectory.svg go (default: the run folder).
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// A shipped scenario (city-loop, bus-line, open-road, canyon) or a scenario TOML file.
+    #[arg(long, value_name = "NAME|FILE")]
+    pub scenario: String,
+    /// Output folder (created).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// 320x240 or 640x480 (default: the scenario's).
+    #[arg(long, value_name = "WxH")]
+    pub resolution: Option<String>,
+    /// Dataset length (default: the scenario's, or the whole route).
+    #[arg(long, value_name = "S")]
+    pub seconds: Option<f64>,
+    /// Folder with brick.png, grass.png, gravel.png (default: the checkout's shared data;
+    /// procedural stand-ins when missing).
+    #[arg(long, value_name = "DIR")]
+    pub textures: Option<PathBuf>,
+    /// Render threads (each renders every n-th frame).
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+}
+
 #[derive(Debug, Subcommand)]
 pub enum NmeaCommand {
     /// Parse NMEA logs: per-file counts (sentences, ok, bad by reason, fixes); last line JSON.
@@ -86,6 +128,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run::run(args),
         Command::Demo(args) => demo::demo(args),
+        Command::Sim(args) => sim::sim(args),
+        Command::Eval(args) => eval::eval(args),
         Command::Nmea {
             command:
                 NmeaCommand::Check {

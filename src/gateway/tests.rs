@@ -105,7 +105,8 @@ fn outage_turns_into_none_after_the_timeout_and_keeps_cycling() {
         .all(|w| w[1].t.since_ns(w[0].t) <= 1_250_000_000));
     let none = &tail[0].sentences;
     assert!(
-        none.iter().any(|s| s.starts_with("$GPGGA") && s.contains(",0,")),
+        none.iter()
+            .any(|s| s.starts_with("$GPGGA") && s.contains(",0,")),
         "{none:?}"
     );
     assert!(none
@@ -139,7 +140,9 @@ fn receiver_estimated_fix_is_passed_on_as_estimated() {
         .find(|c| c.fix.kind == FixKind::Estimated)
         .expect("estimated");
     assert!(
-        est.sentences.iter().any(|s| s.starts_with("$GPGGA") && s.contains(",6,08,")),
+        est.sentences
+            .iter()
+            .any(|s| s.starts_with("$GPGGA") && s.contains(",6,08,")),
         "{:?}",
         est.sentences
     );

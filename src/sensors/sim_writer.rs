@@ -1,0 +1,349 @@
+//! The dataset writer of `navgate sim`: renders a scenario's drive on several threads and
+//! writes it in our layout (see [`crate::sensors::dataset::ours`]): `dataset.toml`,
+//! `rig.toml`, `times.txt`, `left/`, `right/`, `gps.nmea`, `groundtruth.csv`,
+//! `scenario.toml` and `contact_sheet.png`.
+//!
+//! Frame `k` is at `t = k / fps`; `frames = ⌊duration · fps⌋`. GPS epochs at whole seconds
+//! up to the last frame. Each thread renders every n-th frame and runs its own auto-exposure
+//! chain (the exposure of frame `k` follows from the metered mean of frame `k − n`; with
+//! n = 2 at 30 fps that is a 67 ms control delay), so output is deterministic for a given
+//! thread count.
+
+#[path = "sim_writer/contact.rs"]
+mod contact;
+
+use crate::camera::{rig_to_toml, StereoRig};
+use crate::geo::{LocalTangentPlane, Wgs84};
+use crate::sensors::dataset::{write_gray_png, DatasetError, DatasetInfo};
+use crate::sim::city::City;
+use crate::sim::gps_model::nmea_out::{epoch_lines, receiver_emit_config};
+use crate::sim::gps_model::{simulate, GpsTrack};
+use crate::sim::lighting::Sun;
+use crate::sim::render::{metered_mean, next_exposure, RenderOptions, Renderer};
+use crate::sim::route::Route;
+use crate::sim::scenario::Scenario;
+use crate::sim::scene::Scene;
+use crate::sim::texture::{Photos, TextureLibrary};
+use crate::sim::traffic::Traffic;
+use crate::sim::truth::{truth_per_frame, CSV_HEADER};
+use crate::vision::GrayImage;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// Auto-exposure: target mean grey and the loop's rate.
+const EXPOSURE_TARGET: f32 = 110.0;
+const EXPOSURE_RATE: f32 = 0.6;
+/// Warm-up iterations of the exposure on frame 0 before the drive starts.
+const EXPOSURE_WARMUP: usize = 6;
+/// Facade and car texture variants in the library.
+const FACADE_STYLES: usize = 12;
+const CAR_TONES: usize = 6;
+/// Contact sheet: 4 × 3 thumbnails.
+const SHEET_FRAMES: usize = 12;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimWriteError {
+    #[error("{0}")]
+    Dataset(#[from] DatasetError),
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("invalid scenario origin: {0}")]
+    Origin(#[from] crate::geo::GeoError),
+    #[error("the drive has no frames (duration {duration_s} s at {fps} fps)")]
+    NoFrames { duration_s: f64, fps: f64 },
+    #[error("a render thread panicked")]
+    Thread,
+}
+
+/// What to write.
+#[derive(Debug, Clone)]
+pub struct SimOptions {
+    /// Dataset length; default: the scenario's `duration_s`, else until the route ends.
+    pub seconds: Option<f64>,
+    pub render: RenderOptions,
+    pub threads: usize,
+    /// Print a progress line on stderr.
+    pub progress: bool,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        Self {
+            seconds: None,
+            render: RenderOptions::default(),
+            threads: 2,
+            progress: false,
+        }
+    }
+}
+
+/// The last stdout line of `navgate sim`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SimSummary {
+    pub frames: usize,
+    /// Dataset duration, seconds.
+    pub seconds: f64,
+    /// Frames rendered (and written) per wall-clock second.
+    pub fps_rendered: f64,
+    pub out: PathBuf,
+    pub gps_fixes: usize,
+    pub outage_seconds: f64,
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SimWriteError + '_ {
+    move |source| SimWriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), SimWriteError> {
+    std::fs::write(path, text).map_err(io_err(path))
+}
+
+/// Writes the dataset of `sc` (its source text `scenario_text`) seen by `rig` into `out`;
+/// `photos` texture the city (procedural stand-ins when missing).
+pub fn write_dataset(
+    sc: &Scenario,
+    scenario_text: &str,
+    rig: &StereoRig,
+    photos: &Photos,
+    out: &Path,
+    opts: &SimOptions,
+) -> Result<SimSummary, SimWriteError> {
+    let started = Instant::now();
+    let city = City::new(sc);
+    let route = Route::new(sc, &city.grid);
+    let traffic = Traffic::new(sc, &city);
+    let fps = sc.camera.fps;
+    let duration = opts
+        .seconds
+        .or(sc.scenario.duration_s)
+        .unwrap_or(route.end_t_s);
+    let frames = (duration * fps + 1e-9).floor() as usize;
+    if frames == 0 {
+        return Err(SimWriteError::NoFrames {
+            duration_s: duration,
+            fps,
+        });
+    }
+    let last_t = (frames - 1) as f64 / fps;
+    let o = sc.origin;
+    let origin = Wgs84::new(o.lat_deg, o.lon_deg, o.h_m);
+    let ltp = LocalTangentPlane::new(origin)?;
+    for d in [out.to_path_buf(), out.join("left"), out.join("right")] {
+        std::fs::create_dir_all(&d).map_err(io_err(&d))?;
+    }
+    // Pure products first: truth, GPS, text files.
+    let truth = truth_per_frame(&route, &ltp, frames, fps);
+    let track = simulate(sc, &city, &route, last_t);
+    write_gps(&out.join("gps.nmea"), &track, &ltp, o.geoid_sep_m)?;
+    let mut csv = String::with_capacity(64 * (frames + 1));
+    csv.push_str(CSV_HEADER);
+    csv.push('\n');
+    let mut times = String::with_capacity(12 * frames);
+    for row in &truth {
+        csv.push_str(&row.csv_row());
+        csv.push('\n');
+        times.push_str(&format!("{:.6}\n", row.t_s));
+    }
+    write_text(&out.join("groundtruth.csv"), &csv)?;
+    write_text(&out.join("times.txt"), &times)?;
+    write_text(&out.join("scenario.toml"), scenario_text)?;
+    write_text(&out.join("rig.toml"), &rig_to_toml(rig))?;
+    let info = DatasetInfo {
+        name: sc.scenario.name.clone(),
+        frames,
+        fps,
+        width: rig.left.width,
+        height: rig.left.height,
+        utc_start: sc.scenario.utc_start.naive_utc(),
+        origin,
+    };
+    write_text(&out.join("dataset.toml"), &info.to_toml())?;
+    // Scenes: one per lighting entry in use (same geometry), one renderer.
+    let lib = TextureLibrary::build(photos, FACADE_STYLES, CAR_TONES, sc.scenario.seed);
+    let laps_lit = (sc.route.laps as usize).min(sc.lighting.len()).max(1);
+    let suns: Vec<Sun> = (0..laps_lit)
+        .map(|k| Sun::new(&sc.lighting_for_lap(k), o.lat_deg, sc.scenario.utc_start))
+        .collect();
+    let scenes: Vec<Scene> = suns.iter().map(|s| city.scene(&lib, s)).collect();
+    let renderer = Renderer::new(&scenes[0], rig, opts.render);
+    let frame_ctx = FrameCtx {
+        route: &route,
+        city: &city,
+        traffic: &traffic,
+        lib: &lib,
+        suns: &suns,
+        scenes: &scenes,
+        renderer: &renderer,
+        fps,
+        seed: sc.scenario.seed,
+    };
+    let exposure0 = frame_ctx.warm_up_exposure();
+    let sheet_at: Vec<usize> = (0..SHEET_FRAMES)
+        .map(|i| i * (frames - 1) / (SHEET_FRAMES - 1).max(1))
+        .collect();
+    let threads = opts.threads.clamp(1, 16);
+    let done = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let render_start = Instant::now();
+    let results: Vec<Result<Vec<Sample>, SimWriteError>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|w| {
+                let (ctx, done, failed, sheet_at) = (&frame_ctx, &done, &failed, &sheet_at);
+                s.spawn(move || {
+                    ctx.render_chain(out, w, threads, frames, exposure0, sheet_at, done, failed)
+                })
+            })
+            .collect();
+        while opts.progress
+            && done.load(Ordering::Relaxed) < frames
+            && !failed.load(Ordering::Relaxed)
+        {
+            std::thread::sleep(std::time::Duration::from_millis(250));
+            progress_line(done.load(Ordering::Relaxed), frames, render_start);
+        }
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or(Err(SimWriteError::Thread)))
+            .collect()
+    });
+    if opts.progress {
+        progress_line(done.load(Ordering::Relaxed), frames, render_start);
+        eprintln!();
+    }
+    let mut samples = Vec::new();
+    for r in results {
+        samples.extend(r?);
+    }
+    samples.sort_by_key(|x| x.0);
+    let sheet = contact::contact_sheet(&samples);
+    write_gray_png(&out.join("contact_sheet.png"), &sheet)?;
+    let wall = started.elapsed().as_secs_f64();
+    Ok(SimSummary {
+        frames,
+        seconds: frames as f64 / fps,
+        fps_rendered: frames as f64 / wall.max(1e-9),
+        out: out.to_path_buf(),
+        gps_fixes: track.fixes(),
+        outage_seconds: track.outage_seconds(),
+    })
+}
+
+fn progress_line(done: usize, frames: usize, since: Instant) {
+    let rate = done as f64 / since.elapsed().as_secs_f64().max(1e-9);
+    eprint!(
+        "\rsim: {done}/{frames} frames ({:.0} %), {rate:.1} frames/s   ",
+        100.0 * done as f64 / frames as f64
+    );
+}
+
+fn write_gps(
+    path: &Path,
+    track: &GpsTrack,
+    ltp: &LocalTangentPlane,
+    geoid_sep_m: f64,
+) -> Result<(), SimWriteError> {
+    let cfg = receiver_emit_config();
+    let file = std::fs::File::create(path).map_err(io_err(path))?;
+    let mut w = std::io::BufWriter::new(file);
+    for e in &track.epochs {
+        for line in epoch_lines(e, ltp, geoid_sep_m, &cfg) {
+            w.write_all(line.as_bytes()).map_err(io_err(path))?;
+        }
+    }
+    w.flush().map_err(io_err(path))
+}
+
+/// A contact-sheet sample: frame index, left and right images.
+type Sample = (usize, GrayImage, GrayImage);
+
+/// Everything a render thread reads.
+struct FrameCtx<'a> {
+    route: &'a Route,
+    city: &'a City,
+    traffic: &'a Traffic,
+    lib: &'a TextureLibrary,
+    suns: &'a [Sun],
+    scenes: &'a [Scene],
+    renderer: &'a Renderer,
+    fps: f64,
+    seed: u64,
+}
+
+impl FrameCtx<'_> {
+    /// The stereo pair of frame `k` at `exposure`.
+    fn render(&self, k: usize, exposure: f32) -> (GrayImage, GrayImage) {
+        let t = k as f64 / self.fps;
+        let lap = (self.route.state(t).lap as usize).min(self.scenes.len() - 1);
+        let dynamic = self
+            .traffic
+            .boxes_at(t, self.city, self.lib, &self.suns[lap]);
+        let pose = self.route.world_from_left_camera(t);
+        let noise_seed = self.seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        self.renderer
+            .render(&self.scenes[lap], &pose, &dynamic, exposure, noise_seed)
+    }
+
+    fn warm_up_exposure(&self) -> f32 {
+        let mut e = 1.0;
+        for _ in 0..EXPOSURE_WARMUP {
+            let (left, _) = self.render(0, e);
+            e = next_exposure(
+                e,
+                metered_mean(&left, self.renderer.options().dashboard_rows),
+                EXPOSURE_TARGET,
+                1.0,
+            );
+        }
+        e
+    }
+
+    /// Renders and writes frames `w, w + n, w + 2n, …`; returns the contact-sheet samples.
+    #[allow(clippy::too_many_arguments)]
+    fn render_chain(
+        &self,
+        out: &Path,
+        w: usize,
+        n: usize,
+        frames: usize,
+        exposure0: f32,
+        sheet_at: &[usize],
+        done: &AtomicUsize,
+        failed: &AtomicBool,
+    ) -> Result<Vec<Sample>, SimWriteError> {
+        let mut exposure = exposure0;
+        let mut samples = Vec::new();
+        let dash = self.renderer.options().dashboard_rows;
+        for k in (w..frames).step_by(n) {
+            if failed.load(Ordering::Relaxed) {
+                break;
+            }
+            let (left, right) = self.render(k, exposure);
+            exposure = next_exposure(
+                exposure,
+                metered_mean(&left, dash),
+                EXPOSURE_TARGET,
+                EXPOSURE_RATE,
+            );
+            let name = format!("{k:06}.png");
+            let written = write_gray_png(&out.join("left").join(&name), &left)
+                .and_then(|()| write_gray_png(&out.join("right").join(&name), &right));
+            if let Err(e) = written {
+                failed.store(true, Ordering::Relaxed);
+                return Err(e.into());
+            }
+            if sheet_at.contains(&k) {
+                samples.push((k, left, right));
+            }
+            done.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok(samples)
+    }
+}
