@@ -272,8 +272,8 @@ fn drive() -> Vec<Isometry3<f64>> {
     poses
 }
 
-/// Median wall-clock and thread-CPU milliseconds per stereo frame over [`drive`], and the
-/// renderer's set-up seconds.
+/// Median over the frames of [`drive`] of the best-of-three wall-clock and thread-CPU
+/// milliseconds per stereo frame, and the renderer's set-up seconds.
 fn median_ms(scene: &Scene, scale: f64, spp: u32, dump: Option<&str>) -> (f64, f64, f64) {
     let opts = RenderOptions {
         samples_per_pixel: spp,
@@ -289,10 +289,19 @@ fn median_ms(scene: &Scene, scale: f64, spp: u32, dump: Option<&str>) -> (f64, f
     let mut cpu = Vec::new();
     let mut exposure = 1.0f32;
     for (k, p) in drive().iter().enumerate() {
-        let (t, c) = (Instant::now(), thread_cpu_s());
-        let (left, right) = renderer.render(scene, p, &[], exposure, k as u64);
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-        cpu.push((thread_cpu_s() - c) * 1e3);
+        // Best of three renders of each frame: the machine is shared, bursts of other work
+        // only ever add time.
+        let (mut wall_ms, mut cpu_ms) = (f64::MAX, f64::MAX);
+        let mut pair = None;
+        for _ in 0..3 {
+            let (t, c) = (Instant::now(), thread_cpu_s());
+            pair = Some(renderer.render(scene, p, &[], exposure, k as u64));
+            wall_ms = wall_ms.min(t.elapsed().as_secs_f64() * 1e3);
+            cpu_ms = cpu_ms.min((thread_cpu_s() - c) * 1e3);
+        }
+        let Some((left, right)) = pair else { continue };
+        times.push(wall_ms);
+        cpu.push(cpu_ms);
         exposure = next_exposure(exposure, metered_mean(&left, 0), 110.0, 0.5);
         if let Some(dir) = dump.filter(|_| k % 10 == 0) {
             for (side, img) in [("left", &left), ("right", &right)] {
@@ -339,19 +348,20 @@ fn main() {
     if let Some(d) = &dump {
         std::fs::create_dir_all(d).unwrap_or_else(|e| eprintln!("{d}: {e}"));
     }
-    for cell in [1.0, 2.0, 3.0, 4.0, 6.0] {
-        CELL.with(|c| c.set(cell));
-        navgate::sim::render::packet::STATS.with(|s| s.set([0; 3]));
-        let (ms, cpu, _) = median_ms(&scene, 1.0, 4, None);
-        let s = navgate::sim::render::packet::STATS.with(|s| s.get());
-        println!(
-            "cell {cell}: {ms:.1} ms (cpu {cpu:.1}) {:.1} cells {:.1} boxes per packet",
-            s[1] as f64 / s[0] as f64,
-            s[2] as f64 / s[0] as f64
-        );
-    }
-    for (scale, spp) in [(1.0, 4), (1.0, 1), (2.0, 4)] {
+    if std::env::var("RENDER_CELL_SWEEP").is_ok() {
+        for cell in [1.0, 2.0, 3.0, 4.0, 6.0] {
+            CELL.with(|c| c.set(cell));
+            let (ms, cpu, _) = median_ms(&scene, 1.0, 4, None);
+            println!("grid cell {cell} m, 320x240 spp 4: median {ms:.1} ms wall, {cpu:.1} ms CPU");
+        }
         CELL.with(|c| c.set(0.0));
+    }
+    let only = std::env::var("RENDER_ONLY").ok();
+    for (scale, spp) in [(1.0, 4), (1.0, 1), (2.0, 4)] {
+        let name = format!("{}x{}x{spp}", 320.0 * scale, 240.0 * scale);
+        if only.as_ref().is_some_and(|o| *o != name) {
+            continue;
+        }
         let (ms, cpu, setup) = median_ms(&scene, scale, spp, dump.as_deref());
         println!(
             "render {}x{} spp {spp}: median {ms:.2} ms wall, {cpu:.2} ms thread CPU per stereo frame ({:.1} frames/s per core; set-up {setup:.2} s)",

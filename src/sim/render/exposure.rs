@@ -68,9 +68,9 @@ impl ResponseLut {
     #[inline]
     pub(crate) fn grey(&self, l: f32) -> f32 {
         let x = l.clamp(0.0, 1.0).sqrt() * LUT_STEPS as f32;
-        let i = x as usize;
+        let i = (x as i32).clamp(0, LUT_STEPS as i32);
         let f = x - i as f32;
-        let (a, b) = (self.table[i], self.table[i + 1]);
+        let (a, b) = (self.table[i as usize], self.table[i as usize + 1]);
         a + (b - a) * f
     }
 }

@@ -2,7 +2,7 @@
 //! vignetting, exposure, the response curve and sensor noise; the dashboard strip below.
 
 use super::grid::PackedBox;
-use super::noise::sensor_noise;
+use super::noise::{noise_at, noise_key};
 use super::packet::Packet;
 use super::trace::{FrameDynamic, HitKind, SurfaceKey};
 use super::Renderer;
@@ -12,7 +12,8 @@ use nalgebra::Isometry3;
 
 #[inline(always)]
 fn rotate(r: &[[f32; 3]; 3], v: &[f32; 3]) -> [f32; 3] {
-    [0, 1, 2].map(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
+    let row = |i: usize| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2];
+    [row(0), row(1), row(2)]
 }
 
 impl Renderer {
@@ -44,9 +45,10 @@ impl Renderer {
         let sigma = self.opts.noise_sigma.max(0.0);
         let exposure = exposure.max(0.0);
         let mut data = vec![0u8; w as usize * h as usize];
+        let noise_key = noise_key(noise_seed, camera as u64);
         let quantise = |g: f32, pixel: usize| {
             let n = if sigma > 0.0 {
-                sigma * sensor_noise(noise_seed, camera as u64, pixel as u64)
+                sigma * noise_at(noise_key, pixel as u64)
             } else {
                 0.0
             };
@@ -69,7 +71,8 @@ impl Renderer {
                         let d = rotate(&r_wc, dc);
                         let (t, kind, inv) = self.nearest(&o, &d, dyn_boxes, candidates);
                         let key = self.surface_of(&o, &d, &inv, (t, kind), dyn_boxes);
-                        let p = [0, 1, 2].map(|i| o_world[i] + f64::from(t) * f64::from(d[i]));
+                        let at = |i: usize| o_world[i] + f64::from(t) * f64::from(d[i]);
+                        let p = [at(0), at(1), at(2)];
                         sum = self.shade(scene, dynamic, key, &p, t, &d, footprint);
                     }
                 }
@@ -100,6 +103,8 @@ impl Renderer {
     /// anti-aliasing. Returns the sum over samples.
     #[allow(clippy::too_many_arguments)]
     #[inline]
+    // Four-lane packets index several per-lane arrays with one lane index.
+    #[allow(clippy::needless_range_loop)]
     fn pixel_packet(
         &self,
         scene: &Scene,
@@ -162,6 +167,23 @@ impl Renderer {
             ts[l] = hit.0;
         }
         let footprint = 2.0 * rays.footprint[pixel];
+        // Common case: all four samples on one surface.
+        if valid == [true; 4] && keys[1] == keys[0] && keys[2] == keys[0] && keys[3] == keys[0] {
+            if keys[0] == SurfaceKey::Sky {
+                return 4.0 * scene.sky_radiance;
+            }
+            let q = |i: usize| {
+                let d = &packet.d;
+                ts[0] * d[0][i] + ts[1] * d[1][i] + ts[2] * d[2][i] + ts[3] * d[3][i]
+            };
+            let p = [
+                o_world[0] + f64::from(0.25 * q(0)),
+                o_world[1] + f64::from(0.25 * q(1)),
+                o_world[2] + f64::from(0.25 * q(2)),
+            ];
+            let t = 0.25 * (ts[0] + ts[1] + ts[2] + ts[3]);
+            return 4.0 * self.shade(scene, dynamic, keys[0], &p, t, &packet.d[0], footprint);
+        }
         let mut sum = 0.0;
         let mut done = [false; 4];
         for l in 0..4 {
@@ -172,19 +194,37 @@ impl Renderer {
                 sum += scene.sky_radiance;
                 continue;
             }
-            let (mut n, mut t_sum, mut p) = (0.0f32, 0.0f32, [0.0f64; 3]);
+            // Mean hit offset from the camera (f32 is ample over a pixel), then world f64.
+            let (mut n, mut t_sum, mut q) = (0usize, 0.0f32, [0.0f32; 3]);
             for k in l..4 {
                 if valid[k] && !done[k] && keys[k] == keys[l] {
                     done[k] = true;
-                    n += 1.0;
+                    n += 1;
                     t_sum += ts[k];
                     let d = &packet.d[k];
-                    (0..3).for_each(|i| p[i] += o_world[i] + f64::from(ts[k]) * f64::from(d[i]));
+                    q = [
+                        q[0] + ts[k] * d[0],
+                        q[1] + ts[k] * d[1],
+                        q[2] + ts[k] * d[2],
+                    ];
                 }
             }
-            let p = p.map(|v| v / f64::from(n));
-            let t = t_sum / n;
-            sum += n * self.shade(scene, dynamic, keys[l], &p, t, &packet.d[l], footprint);
+            let inv_n = [1.0, 1.0, 0.5, 1.0 / 3.0, 0.25][n];
+            let p = [
+                o_world[0] + f64::from(q[0] * inv_n),
+                o_world[1] + f64::from(q[1] * inv_n),
+                o_world[2] + f64::from(q[2] * inv_n),
+            ];
+            let shaded = self.shade(
+                scene,
+                dynamic,
+                keys[l],
+                &p,
+                t_sum * inv_n,
+                &packet.d[l],
+                footprint,
+            );
+            sum += n as f32 * shaded;
         }
         sum
     }

@@ -6,12 +6,14 @@
 
 use super::mip::floor_i32;
 
-/// An axis-aligned box in the render frame, with its index (static or dynamic list).
+/// An axis-aligned box in the render frame, with its index (static or dynamic list); 32
+/// bytes, aligned, so a cell's run is read in whole cache lines.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(32))]
 pub(crate) struct PackedBox {
     pub(crate) min: [f32; 3],
-    pub(crate) max: [f32; 3],
     pub(crate) id: u32,
+    pub(crate) max: [f32; 3],
 }
 
 impl PackedBox {
@@ -25,9 +27,9 @@ impl PackedBox {
         let ty2 = (self.max[1] - o[1]) * inv[1];
         let tz1 = (self.min[2] - o[2]) * inv[2];
         let tz2 = (self.max[2] - o[2]) * inv[2];
-        let near = tx1.min(tx2).max(ty1.min(ty2)).max(tz1.min(tz2));
-        let far = tx1.max(tx2).min(ty1.max(ty2)).min(tz1.max(tz2));
-        (near <= far && near > 0.0 && near < t_best).then_some(near)
+        let near = mx(mx(mn(tx1, tx2), mn(ty1, ty2)), mn(tz1, tz2));
+        let far = mn(mn(mx(tx1, tx2), mx(ty1, ty2)), mx(tz1, tz2));
+        ((near <= far) & (near > 0.0) & (near < t_best)).then_some(near)
     }
 
     /// Face entered by the ray (order of [`crate::sim::scene::FACE_NAMES`]: −x, +x, −y, +y, −z, +z).
@@ -42,6 +44,26 @@ impl PackedBox {
             }
         }
         best.1
+    }
+}
+
+/// `min` without NaN handling (one `minss`); slab distances are never NaN.
+#[inline(always)]
+pub(crate) fn mn(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `max` without NaN handling.
+#[inline(always)]
+pub(crate) fn mx(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 

@@ -140,19 +140,26 @@ impl MipTexture {
     }
 
     /// Albedo 0-255 at level-0 texel coordinates `(s, t)` (any value; tiled) with level of
-    /// detail `lod = log2(footprint in level-0 texels)`, trilinear between levels.
+    /// detail `lod = log2(footprint in level-0 texels)`: "brilinear" filtering, bilinear in
+    /// level `⌊lod⌋` blended towards the next level with weight
+    /// `clamp((frac(lod) − 1/4) / (1/2), 0, 1)`, so only half the samples read two levels while
+    /// the result stays continuous in `lod`.
     #[inline]
     pub(crate) fn sample(&self, s: f64, t: f64, lod: f32) -> f32 {
         let s = (s - floor_f64(s * self.inv_size[0]) * self.size[0]) as f32;
         let t = (t - floor_f64(t * self.inv_size[1]) * self.size[1]) as f32;
         let lod = lod.clamp(0.0, self.max_lod);
         let l0 = lod as usize;
-        let f = lod - l0 as f32;
-        let a = Self::bilinear(&self.levels[l0], s, t);
-        if f <= 1e-3 {
-            return a;
+        let f = ((lod - l0 as f32 - 0.25) * 2.0).clamp(0.0, 1.0);
+        let l1 = (l0 + 1).min(self.levels.len() - 1);
+        if f <= 0.0 {
+            return Self::bilinear(&self.levels[l0], s, t);
         }
-        let b = Self::bilinear(&self.levels[(l0 + 1).min(self.levels.len() - 1)], s, t);
+        if f >= 1.0 {
+            return Self::bilinear(&self.levels[l1], s, t);
+        }
+        let a = Self::bilinear(&self.levels[l0], s, t);
+        let b = Self::bilinear(&self.levels[l1], s, t);
         a + (b - a) * f
     }
 }

@@ -21,7 +21,7 @@ mod grid;
 mod ground;
 mod mip;
 pub mod noise;
-pub mod packet;
+mod packet;
 mod rays;
 mod trace;
 
@@ -55,7 +55,8 @@ pub struct RenderOptions {
     pub dashboard_rows: u32,
     /// `cos θ` falloff towards the corners.
     pub vignetting: bool,
-    /// Cell size of the box grid, metres; `0` picks `clamp(0.25·√(area / boxes), 1, 8)`.
+    /// Cell size of the box grid, metres; `0` picks `clamp(0.4·√(area / boxes), 1, 8)` (3 m
+    /// for a city block grid with ~6000 boxes per 0.34 km², the fastest in `benches/render.rs`).
     pub grid_cell_m: f64,
 }
 
@@ -166,7 +167,7 @@ impl Renderer {
         let cell = if opts.grid_cell_m > 0.0 {
             opts.grid_cell_m
         } else {
-            (0.25 * (area / packed.len().max(1) as f64).sqrt()).clamp(1.0, 8.0)
+            (0.4 * (area / packed.len().max(1) as f64).sqrt()).clamp(1.0, 8.0)
         };
         let grid = BoxGrid::new(&packed, extent, cell as f32, PACKET_MARGIN_M);
         let patches: Vec<(PackedPatch, u8)> = scene

@@ -6,7 +6,19 @@ use crate::sim::texture::noise::{fractal_noise, hash3, mix64};
 /// uniforms from one hash, `n = (Σ u_i − 2)·√3` (near-Gaussian, bounded at ±3.46σ).
 #[inline]
 pub fn sensor_noise(seed: u64, camera: u64, pixel: u64) -> f32 {
-    let h = hash3(seed, camera, pixel);
+    noise_at(noise_key(seed, camera), pixel)
+}
+
+/// Per-image key of [`sensor_noise`]: `mix64(seed ⊕ mix64(camera))`.
+#[inline]
+pub fn noise_key(seed: u64, camera: u64) -> u64 {
+    hash3(seed, camera, 0x006e_6f69_7365)
+}
+
+/// [`sensor_noise`] from the image's key: one `mix64(key ⊕ pixel)` per pixel.
+#[inline(always)]
+pub fn noise_at(key: u64, pixel: u64) -> f32 {
+    let h = mix64(key ^ pixel);
     let sum = (h & 0xFFFF) + (h >> 16 & 0xFFFF) + (h >> 32 & 0xFFFF) + (h >> 48);
     (sum as f32 * (1.0 / 65_536.0) - 2.0) * 1.732_050_8
 }

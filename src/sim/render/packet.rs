@@ -8,7 +8,7 @@
 //! slab tests run four lanes at a time. Past `t_max` unresolved rays continue alone. Needs
 //! every box at least `margin` inside the grid extent (the renderer leaves 1 m).
 
-use super::grid::{inverse_direction, BoxGrid};
+use super::grid::{inverse_direction, mn, mx, BoxGrid};
 use super::mip::floor_i32;
 
 /// The samples of one pixel: shared origin, four unit directions, their unit centre and the
@@ -22,30 +22,8 @@ pub(crate) struct Packet {
     pub(crate) theta: f32,
 }
 
-thread_local! {
-    pub static STATS: std::cell::Cell<[u64; 3]> = const { std::cell::Cell::new([0; 3]) };
-}
-
 /// Boxes remembered by the per-packet mailbox.
 const RECENT: usize = 8;
-
-#[inline(always)]
-fn mn(a: f32, b: f32) -> f32 {
-    if a < b {
-        a
-    } else {
-        b
-    }
-}
-
-#[inline(always)]
-fn mx(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
-}
 
 impl BoxGrid {
     /// For each lane, the nearest box hit at `0 < t < limits[lane]`.
@@ -77,7 +55,7 @@ impl BoxGrid {
     /// Walks the centre ray up to `t_stop`, testing all lanes in every cell; returns the
     /// distance up to which the walk was exhaustive for every lane (∞ when all are resolved;
     /// beyond it lanes may diverge by more than the margin and continue alone).
-    #[inline(never)]
+    #[inline]
     fn walk4(&self, p: &Packet, t_stop: f32, best: &mut [f32; 4], hit: &mut [u32; 4]) -> f32 {
         let (o, c) = (&p.o, &p.centre);
         let cinv = inverse_direction(c);
@@ -113,9 +91,7 @@ impl BoxGrid {
         let (dt_x, dt_y) = (self.cell * cinv[0].abs(), self.cell * cinv[1].abs());
         let mut t_enter = t0;
         let (mut recent, mut next_slot) = ([u32::MAX; RECENT], 0usize);
-        STATS.with(|s| s.set([s.get()[0] + 1, s.get()[1], s.get()[2]]));
         loop {
-            STATS.with(|s| s.set([s.get()[0], s.get()[1] + 1, s.get()[2]]));
             let t_exit = t_next_x.min(t_next_y).min(t1);
             let cell = self.cells[(iy * self.nx + ix) as usize];
             if cell.len > 0 {
@@ -130,7 +106,6 @@ impl BoxGrid {
                         }
                         recent[next_slot % RECENT] = b.id;
                         next_slot += 1;
-                        STATS.with(|s| s.set([s.get()[0], s.get()[1], s.get()[2] + 1]));
                         let lo = [b.min[0] - o[0], b.min[1] - o[1], b.min[2] - o[2]];
                         let hi = [b.max[0] - o[0], b.max[1] - o[1], b.max[2] - o[2]];
                         for l in 0..4 {
@@ -139,7 +114,8 @@ impl BoxGrid {
                             let (z1, z2) = (lo[2] * inv_z[l], hi[2] * inv_z[l]);
                             let near = mx(mx(mn(x1, x2), mn(y1, y2)), mn(z1, z2));
                             let far = mn(mn(mx(x1, x2), mx(y1, y2)), mx(z1, z2));
-                            let ok = near <= far && near > 0.0 && near < best[l];
+                            // Non-short-circuit `&`: no branches, the four lanes vectorise.
+                            let ok = (near <= far) & (near > 0.0) & (near < best[l]);
                             best[l] = if ok { near } else { best[l] };
                             hit[l] = if ok { (start + k) as u32 } else { hit[l] };
                         }

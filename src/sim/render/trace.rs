@@ -134,7 +134,7 @@ impl FrameDynamic {
 impl Renderer {
     /// Nearest hit of `o + t·d` (render frame, `inv = 1/d`) on the ground plane `z = 0` or a
     /// moving box in `candidates`.
-    #[inline(never)]
+    #[inline]
     pub(crate) fn near_hit(
         &self,
         o: &[f32; 3],
@@ -144,7 +144,7 @@ impl Renderer {
         candidates: &[u32],
     ) -> (f32, HitKind) {
         let (mut t, mut kind) = if d[2] < 0.0 && o[2] > 0.0 {
-            (-o[2] / d[2], HitKind::Ground)
+            (-o[2] * inv[2], HitKind::Ground)
         } else {
             (f32::INFINITY, HitKind::Sky)
         };
@@ -178,7 +178,7 @@ impl Renderer {
 
     /// What a hit is, for shading and for grouping the samples of a pixel: the face of a box
     /// (found from the slab entry axis) or the ground patch under the hit point.
-    #[inline(never)]
+    #[inline]
     pub(crate) fn surface_of(
         &self,
         o: &[f32; 3],
@@ -216,7 +216,7 @@ impl Renderer {
     /// is the angular size (radians) the shading stands for, which with the slant sets the
     /// texture level of detail.
     #[allow(clippy::too_many_arguments)]
-    #[inline(never)]
+    #[inline]
     pub(crate) fn shade(
         &self,
         scene: &Scene,

@@ -1,5 +1,6 @@
 //! A float canvas for composing textures, with tiled (wrapping) sampling and drawing.
 
+use super::noise::{floor_i64, wrap};
 use crate::sim::scene::Texture;
 
 /// A `width × height` float texture under construction, values in grey levels (0-255), tiled.
@@ -51,8 +52,8 @@ impl Canvas {
     }
 
     fn index(&self, x: i64, y: i64) -> usize {
-        let xi = x.rem_euclid(i64::from(self.width)) as usize;
-        let yi = y.rem_euclid(i64::from(self.height)) as usize;
+        let xi = wrap(x, i64::from(self.width)) as usize;
+        let yi = wrap(y, i64::from(self.height)) as usize;
         yi * self.width as usize + xi
     }
 
@@ -70,9 +71,8 @@ impl Canvas {
     /// Bilinear sample at texel coordinates `(s, t)` (texel centres at `i + 0.5`), wrapped.
     pub fn sample(&self, s: f64, t: f64) -> f32 {
         let (x, y) = (s - 0.5, t - 0.5);
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
-        let (xi, yi) = (x0 as i64, y0 as i64);
+        let (xi, yi) = (floor_i64(x), floor_i64(y));
+        let (fx, fy) = ((x - xi as f64) as f32, (y - yi as f64) as f32);
         let top = self.get(xi, yi) * (1.0 - fx) + self.get(xi + 1, yi) * fx;
         let bottom = self.get(xi, yi + 1) * (1.0 - fx) + self.get(xi + 1, yi + 1) * fx;
         top * (1.0 - fy) + bottom * fy

@@ -48,7 +48,7 @@ impl Rng {
 
     /// Uniform integer in `[0, n)`; 0 when `n = 0`.
     pub fn below(&mut self, n: u32) -> u32 {
-        ((self.next_u64() >> 32) * u64::from(n) >> 32) as u32
+        (((self.next_u64() >> 32) * u64::from(n)) >> 32) as u32
     }
 
     /// `true` with probability `p`.
@@ -57,16 +57,33 @@ impl Rng {
     }
 }
 
+/// `⌊x⌋` for `|x| < 2⁶³` without a libm call.
+#[inline(always)]
+pub fn floor_i64(x: f64) -> i64 {
+    let i = x as i64;
+    i - i64::from((i as f64) > x)
+}
+
+/// `v mod n` in `[0, n)`, skipping the division when `v` is already in range.
+#[inline(always)]
+pub fn wrap(v: i64, n: i64) -> i64 {
+    if (0..n).contains(&v) {
+        v
+    } else {
+        v.rem_euclid(n)
+    }
+}
+
 /// Value noise with periods `period_x`, `period_y` lattice cells: hashed lattice values in
 /// `[0, 1)`, smoothstep-interpolated (`3f² − 2f³`). `(x, y)` in lattice units.
 pub fn value_noise(x: f32, y: f32, period_x: u32, period_y: u32, seed: u64) -> f32 {
-    let (fx, fy) = (x.floor(), y.floor());
-    let (tx, ty) = (x - fx, y - fy);
+    let (fx, fy) = (floor_i64(f64::from(x)), floor_i64(f64::from(y)));
+    let (tx, ty) = (x - fx as f32, y - fy as f32);
     let (px, py) = (i64::from(period_x.max(1)), i64::from(period_y.max(1)));
-    let ix = (fx as i64).rem_euclid(px);
-    let iy = (fy as i64).rem_euclid(py);
-    let ix1 = (ix + 1) % px;
-    let iy1 = (iy + 1) % py;
+    let ix = wrap(fx, px);
+    let iy = wrap(fy, py);
+    let ix1 = wrap(ix + 1, px);
+    let iy1 = wrap(iy + 1, py);
     let v = |a: i64, b: i64| unit_from_hash(hash3(seed, a as u64, b as u64));
     let sx = tx * tx * (3.0 - 2.0 * tx);
     let sy = ty * ty * (3.0 - 2.0 * ty);

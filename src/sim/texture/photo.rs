@@ -84,7 +84,7 @@ pub fn grass_fallback(seed: u64) -> Texture {
         .iter_mut()
         .zip(&base)
         .for_each(|(v, n)| *v = 50.0 + 70.0 * n);
-    let mut rng = Rng::new(seed ^ 0x6772_6173_73);
+    let mut rng = Rng::new(seed ^ 0x0067_7261_7373);
     for _ in 0..6000 {
         let (x0, y0) = (rng.range(0.0, size as f32), rng.range(0.0, size as f32));
         let angle = rng.range(0.0, std::f32::consts::PI);
