@@ -292,6 +292,27 @@ fn auto_exposure_brightens_a_dark_scene_over_frames() {
         "adapted within 5 frames: too fast for a camera"
     );
     assert!((means[59] - 110.0).abs() < 12.0, "settled at {}", means[59]);
+    // Out of the tunnel into daylight (same geometry; lighting is read per frame): blown out
+    // at first, back near the target within a few frames.
+    let daylight = street(&Photos::procedural(4), 4);
+    let mut exit = Vec::new();
+    for k in 0..30 {
+        let (left, _) = renderer.render(&daylight, &at, &[], exposure, 100 + k);
+        let mean = metered_mean(&left, 20);
+        exit.push(mean);
+        exposure = next_exposure(exposure, mean, 110.0, 0.5);
+    }
+    println!("exit means: {:.0?}", &exit[..12]);
+    assert!(
+        exit[0] > 200.0 && exit[1] > 150.0,
+        "no blow-out at the exit: {:.0?}",
+        &exit[..3]
+    );
+    assert!(
+        exit[12..].iter().all(|m| (m - 110.0).abs() < 15.0),
+        "did not recover: {:.0?}",
+        &exit[12..]
+    );
 }
 
 #[test]
@@ -436,7 +457,9 @@ fn anti_aliased_edges_have_intermediate_levels_and_move_linearly() {
         intermediate_1, 0,
         "one sample per pixel cannot give partial coverage"
     );
-    println!("edge: {intermediate_4} partial pixels (4 samples), worst position error {worst:.3} px");
+    println!(
+        "edge: {intermediate_4} partial pixels (4 samples), worst position error {worst:.3} px"
+    );
     // Four rotated-grid samples resolve the edge to a quarter pixel.
     assert!(worst <= 0.15, "edge position off by {worst:.3} px");
 }
