@@ -1,13 +1,15 @@
 //! Renderer throughput on a synthetic city: a 6 × 6 grid of 80 m blocks with facades of
 //! 6-40 m, parked cars (body + cabin), lamp posts, trees, dashed lane markings, sidewalks and a
-//! 300 m tunnel with walls, ceiling and lamps (~4700 boxes, ~1700 ground patches).
+//! 300 m tunnel with walls, ceiling and lamps (5804 boxes, 932 ground patches).
 //!
-//! Reports the median milliseconds per stereo frame (left + right, one core) along a drive
-//! through the streets and the tunnel, at 320x240 with 4 and 1 samples per pixel and at
-//! 640x480 with 4. Target: ≥ 30 stereo frames/s at 320x240 with anti-aliasing.
-//! `RENDER_DUMP=DIR` also writes a few frames as PGM.
+//! Reports the median over 60 frames (a drive through the streets and the tunnel) of the
+//! best-of-three milliseconds per stereo frame (left + right, one core, wall clock and thread
+//! CPU time), at 320x240 with 4 and 1 samples per pixel and at 640x480 with 4. Target: ≥ 30
+//! stereo frames/s at 320x240 with anti-aliasing.
 //!
-//! Run: `cargo bench --bench render`.
+//! Run: `cargo bench --bench render`. `RENDER_ONLY=320x240x4` runs one configuration,
+//! `RENDER_CELL_SWEEP=1` also times grid cells of 1-6 m, `RENDER_DUMP=DIR` writes every tenth
+//! frame as PGM.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use navgate::camera::{CameraIntrinsics, Distortion, StereoRig};
@@ -336,7 +338,12 @@ fn thread_cpu_s() -> f64 {
 
 fn main() {
     let mut rng = Rng::new(2024);
+    let t0 = Instant::now();
     let lib = TextureLibrary::build(&Photos::procedural(1), 8, 4, 1);
+    println!(
+        "texture library (8 facades, 4 cars, procedural photos): {:.2} s",
+        t0.elapsed().as_secs_f64()
+    );
     let scene = city(&lib, &mut rng);
     println!(
         "synthetic city: {} boxes, {} ground patches, {} textures",

@@ -14,6 +14,7 @@ pub mod facade;
 pub mod noise;
 pub mod photo;
 pub mod surfaces;
+mod window;
 
 pub use canvas::Canvas;
 pub use facade::{facade, FacadeStyle, WallKind};

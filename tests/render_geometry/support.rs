@@ -2,9 +2,21 @@
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 use navgate::camera::{CameraIntrinsics, Distortion, StereoRig};
+use navgate::sim::render::RenderOptions;
 use navgate::sim::scene::{BoxPrim, GroundPatch, Material, Scene, Texture, TextureId};
 use navgate::sim::texture::{Photos, Rng, TextureLibrary};
 use navgate::vision::GrayImage;
+
+/// Noise-free, unvignetted options with `spp` samples per pixel.
+pub fn exact(spp: u32) -> RenderOptions {
+    RenderOptions {
+        samples_per_pixel: spp,
+        noise_sigma: 0.0,
+        dashboard_rows: 0,
+        vignetting: false,
+        grid_cell_m: 0.0,
+    }
+}
 
 /// The rig TOML contract's example: 320x240, f = 180 px, thesis distortion, 0.40 m baseline.
 pub fn thesis_rig() -> StereoRig {

@@ -33,17 +33,19 @@ impl PackedBox {
     }
 
     /// Face entered by the ray (order of [`crate::sim::scene::FACE_NAMES`]: −x, +x, −y, +y, −z, +z).
+    #[inline]
     pub(crate) fn entry_face(&self, o: &[f32; 3], inv: &[f32; 3]) -> usize {
-        let mut best = (f32::MIN, 0usize);
-        for a in 0..3 {
-            let t1 = (self.min[a] - o[a]) * inv[a];
-            let t2 = (self.max[a] - o[a]) * inv[a];
-            let near = t1.min(t2);
-            if near > best.0 {
-                best = (near, 2 * a + usize::from(inv[a] < 0.0));
-            }
-        }
-        best.1
+        let near = |a: usize| mn((self.min[a] - o[a]) * inv[a], (self.max[a] - o[a]) * inv[a]);
+        let (nx, ny, nz) = (near(0), near(1), near(2));
+        // The slab entered last is the face hit; ties go to the lower axis.
+        let axis = if nx >= ny && nx >= nz {
+            0
+        } else if ny >= nz {
+            1
+        } else {
+            2
+        };
+        2 * axis + usize::from(inv[axis] < 0.0)
     }
 }
 

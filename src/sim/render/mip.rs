@@ -114,20 +114,18 @@ impl MipTexture {
     fn bilinear(level: &Level, s: f32, t: f32) -> f32 {
         let x = s * level.scale[0] - 0.5;
         let y = t * level.scale[1] - 0.5;
-        let (xi, yi) = (floor_i32(x), floor_i32(y));
+        // `s, t` are wrapped into the texture, so `x, y ≥ −1/2`: truncating `x + 1` floors.
+        let (xi, yi) = ((x + 1.0) as i32 - 1, (y + 1.0) as i32 - 1);
         let (fx, fy) = (x - xi as f32, y - yi as f32);
         let (w, h) = (level.w as i32, level.h as i32);
-        let wrap = |i: i32, n: i32| {
-            if i < 0 {
-                i + n
-            } else if i >= n {
-                i - n
-            } else {
-                i
-            }
-        };
-        let (x0, y0) = (wrap(xi, w), wrap(yi, h));
-        let (x1, y1) = (wrap(x0 + 1, w), wrap(y0 + 1, h));
+        let (x0, y0) = (
+            if xi < 0 { w - 1 } else { xi },
+            if yi < 0 { h - 1 } else { yi },
+        );
+        let (x1, y1) = (
+            if xi + 1 >= w { 0 } else { xi + 1 },
+            if yi + 1 >= h { 0 } else { yi + 1 },
+        );
         let (r0, r1) = (
             y0 as usize * level.w as usize,
             y1 as usize * level.w as usize,

@@ -3,17 +3,31 @@
 //! ground patches.
 //!
 //! Frames: world ENU (x east, y north, z up); camera x right, y down, z forward; the right
-//! camera is `X_right = R·X_left + T` from the rig. Per sample the radiance is
+//! camera is `X_right = R·X_left + T` from the rig. A surface's radiance is
 //! `L = albedo · texture/255 · illumination + emissive` (sky radiance on a miss); per pixel
 //! `grey = round(255 · clamp(V · mean(L) · e, 0, 1)^(1/2.2) + σ·n)` with `V` the vignetting,
 //! `e` the exposure and `n` unit sensor noise from the seed. The bottom `dashboard_rows` rows
 //! show a fixed dark-grey dashboard instead of the scene (not exposed, noise only).
 //!
+//! Anti-aliasing (4 samples): every sample is its own distorted ray and finds its own surface;
+//! the samples landing on one surface are shaded once, at their mean hit point, with the
+//! texture filtered over the whole pixel, as in multisample anti-aliasing. Edges get four
+//! coverage levels; textures are pre-filtered by their mip level of detail instead of
+//! supersampled (4× fewer texture reads).
+//!
+//! Texture coordinates: on a box face `s = (u + offset_m[0]) / mpt`, `t = (v + offset_m[1]) /
+//! mpt` with `(u, v)` world metres along the face as seen from outside (−x face: `(−y, −z)`,
+//! +x: `(y, −z)`, −y: `(x, −z)`, +y: `(−x, −z)`, bottom: `(x, y)`, top and ground: `(x, −y)`),
+//! so rows run downwards and a texture's bottom row sits at `z = 0` when `offset_m[1] = 0`.
+//! Textures tile; they are mip-mapped (area-averaged levels) and sampled "brilinearly" (see
+//! `mip.rs`) at the level where one texel matches the footprint `t·θ/√cos` (θ the pixel's
+//! angular size, `cos` the incidence): distant and grazing facades blur instead of aliasing.
+//!
 //! Acceleration: a uniform 2D grid over the ground plane whose cells list the static boxes
-//! (2D DDA traversal, each cell's highest box top culls rays passing above); moving boxes are
-//! culled per 16 × 16-pixel tile against bounding spheres. Textures are mip-mapped and sampled
-//! trilinearly. `render` is single-threaded and allocates per frame, never per pixel;
-//! `Renderer` is `Sync`, so frames may be rendered on several threads.
+//! (2D DDA traversal, each cell's highest box top culls rays passing above); the four samples
+//! of a pixel walk the grid together (`packet.rs`); moving boxes are culled per 16 × 16-pixel
+//! tile against bounding spheres. `render` is single-threaded and allocates per frame, never
+//! per pixel; `Renderer` is `Sync`, so frames may be rendered on several threads.
 
 pub mod exposure;
 mod frame;
@@ -350,5 +364,95 @@ impl Renderer {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::{CameraIntrinsics, Distortion};
+    use crate::sim::scene::{GroundPatch, Material, Texture};
+    use nalgebra::Matrix3;
+
+    fn scene() -> Scene {
+        let m = Material {
+            texture: 0,
+            albedo: 1.0,
+            emissive: 0.0,
+            offset_m: [0.0, 0.0],
+        };
+        Scene {
+            textures: vec![Texture {
+                width: 1,
+                height: 1,
+                data: vec![200],
+                metres_per_texel: 1.0,
+            }],
+            boxes: vec![BoxPrim {
+                min: [10.0, -1.0, 0.0],
+                max: [12.0, 1.0, 3.0],
+                faces: [m; 6],
+                illumination: [1.0; 6],
+            }],
+            ground: vec![GroundPatch {
+                min: [0.0, -5.0],
+                max: [5.0, 5.0],
+                material: m,
+                illumination: 1.0,
+                layer: 0,
+            }],
+            default_ground: m,
+            default_ground_illumination: 1.0,
+            sky_radiance: 1.0,
+        }
+    }
+
+    fn rig() -> StereoRig {
+        let cam = CameraIntrinsics {
+            width: 32,
+            height: 24,
+            fx: 18.0,
+            fy: 18.0,
+            cx: 15.5,
+            cy: 11.5,
+            distortion: Distortion::default(),
+        };
+        StereoRig {
+            left: cam,
+            right: cam,
+            right_from_left_r: Matrix3::identity(),
+            right_from_left_t: Vector3::new(-0.4, 0.0, 0.0),
+        }
+    }
+
+    #[test]
+    fn renderer_is_sync_and_casts_report_distance_face_and_patch() {
+        fn sync<T: Sync + Send>() {}
+        sync::<Renderer>();
+        let r = Renderer::new(&scene(), &rig(), RenderOptions::default());
+        let o = Vector3::new(0.0, 0.0, 1.0);
+        let hit = r
+            .cast(&o, &Vector3::new(1.0, 0.0, 0.0), &[])
+            .expect("the box");
+        assert!((hit.distance_m - 10.0).abs() < 1e-4, "{hit:?}");
+        assert_eq!(hit.surface, Surface::StaticBox { index: 0, face: 0 });
+        let down = r
+            .cast(&o, &Vector3::new(1.0, 0.0, -1.0), &[])
+            .expect("the ground");
+        assert!((down.point_world - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-4);
+        assert_eq!(down.surface, Surface::Ground { patch: Some(0) });
+        let far = r
+            .cast(&o, &Vector3::new(-1.0, 0.0, -0.1), &[])
+            .expect("default ground");
+        assert_eq!(far.surface, Surface::Ground { patch: None });
+        assert_eq!(r.cast(&o, &Vector3::new(0.0, 0.0, 1.0), &[]), None);
+        let mut moving = scene().boxes[0];
+        moving.min = [4.0, -1.0, 0.0];
+        moving.max = [5.0, 1.0, 2.0];
+        let hit = r
+            .cast(&o, &Vector3::new(1.0, 0.0, 0.0), &[moving])
+            .expect("the moving box");
+        assert_eq!(hit.surface, Surface::DynamicBox { index: 0, face: 0 });
+        assert!((hit.distance_m - 4.0).abs() < 1e-4);
     }
 }

@@ -25,6 +25,38 @@ pub(crate) struct Packet {
 /// Boxes remembered by the per-packet mailbox.
 const RECENT: usize = 8;
 
+type F4 = [f32; 4];
+
+#[inline(always)]
+fn lanes<T>(f: impl Fn(usize) -> T) -> [T; 4] {
+    [f(0), f(1), f(2), f(3)]
+}
+
+#[inline(always)]
+fn scale4(a: f32, v: &F4) -> F4 {
+    [a * v[0], a * v[1], a * v[2], a * v[3]]
+}
+
+#[inline(always)]
+fn min4(a: F4, b: F4) -> F4 {
+    [
+        mn(a[0], b[0]),
+        mn(a[1], b[1]),
+        mn(a[2], b[2]),
+        mn(a[3], b[3]),
+    ]
+}
+
+#[inline(always)]
+fn max4(a: F4, b: F4) -> F4 {
+    [
+        mx(a[0], b[0]),
+        mx(a[1], b[1]),
+        mx(a[2], b[2]),
+        mx(a[3], b[3]),
+    ]
+}
+
 impl BoxGrid {
     /// For each lane, the nearest box hit at `0 < t < limits[lane]`.
     pub(crate) fn cast4(&self, p: &Packet, limits: [f32; 4]) -> [Option<(f32, u32)>; 4] {
@@ -90,6 +122,8 @@ impl BoxGrid {
         let mut t_next_y = (bound(iy, step_y) - o[1]) * cinv[1];
         let (dt_x, dt_y) = (self.cell * cinv[0].abs(), self.cell * cinv[1].abs());
         let mut t_enter = t0;
+        // Kept in locals (registers) during the walk, written back on return.
+        let (mut nearest, mut which) = (*best, *hit);
         let (mut recent, mut next_slot) = ([u32::MAX; RECENT], 0usize);
         loop {
             let t_exit = t_next_x.min(t_next_y).min(t1);
@@ -108,30 +142,35 @@ impl BoxGrid {
                         next_slot += 1;
                         let lo = [b.min[0] - o[0], b.min[1] - o[1], b.min[2] - o[2]];
                         let hi = [b.max[0] - o[0], b.max[1] - o[1], b.max[2] - o[2]];
-                        for l in 0..4 {
-                            let (x1, x2) = (lo[0] * inv_x[l], hi[0] * inv_x[l]);
-                            let (y1, y2) = (lo[1] * inv_y[l], hi[1] * inv_y[l]);
-                            let (z1, z2) = (lo[2] * inv_z[l], hi[2] * inv_z[l]);
-                            let near = mx(mx(mn(x1, x2), mn(y1, y2)), mn(z1, z2));
-                            let far = mn(mn(mx(x1, x2), mx(y1, y2)), mx(z1, z2));
-                            // Non-short-circuit `&`: no branches, the four lanes vectorise.
-                            let ok = (near <= far) & (near > 0.0) & (near < best[l]);
-                            best[l] = if ok { near } else { best[l] };
-                            hit[l] = if ok { (start + k) as u32 } else { hit[l] };
-                        }
+                        // Four lanes as separate array operations, which the compiler turns
+                        // into packed SSE instructions.
+                        let (x1, x2) = (scale4(lo[0], &inv_x), scale4(hi[0], &inv_x));
+                        let (y1, y2) = (scale4(lo[1], &inv_y), scale4(hi[1], &inv_y));
+                        let (z1, z2) = (scale4(lo[2], &inv_z), scale4(hi[2], &inv_z));
+                        let near = max4(max4(min4(x1, x2), min4(y1, y2)), min4(z1, z2));
+                        let far = min4(min4(max4(x1, x2), max4(y1, y2)), max4(z1, z2));
+                        let ok = lanes(|l| {
+                            (near[l] <= far[l]) & (near[l] > 0.0) & (near[l] < nearest[l])
+                        });
+                        let index = (start + k) as u32;
+                        nearest = lanes(|l| if ok[l] { near[l] } else { nearest[l] });
+                        which = lanes(|l| if ok[l] { index } else { which[l] });
                     }
                 }
             }
-            let worst = mx(mx(best[0], best[1]), mx(best[2], best[3]));
+            let worst = mx(mx(nearest[0], nearest[1]), mx(nearest[2], nearest[3]));
             if worst <= t_exit {
+                (*best, *hit) = (nearest, which);
                 return f32::INFINITY;
             }
             if t_exit >= t1 {
+                (*best, *hit) = (nearest, which);
                 return t1;
             }
             if t_next_x < t_next_y {
                 ix += step_x;
                 if ix < 0 || ix >= self.nx {
+                    (*best, *hit) = (nearest, which);
                     return t_exit;
                 }
                 t_enter = t_next_x;
@@ -139,6 +178,7 @@ impl BoxGrid {
             } else {
                 iy += step_y;
                 if iy < 0 || iy >= self.ny {
+                    (*best, *hit) = (nearest, which);
                     return t_exit;
                 }
                 t_enter = t_next_y;

@@ -3,6 +3,51 @@
 use super::noise::{floor_i64, wrap};
 use crate::sim::scene::Texture;
 
+/// Summed-area table of a canvas: `p[y][x] = Σ` over texels `[0, x) × [0, y)`.
+struct Integral {
+    w: usize,
+    h: usize,
+    p: Vec<f64>,
+}
+
+impl Integral {
+    fn new(c: &Canvas) -> Self {
+        let (w, h) = (c.width as usize, c.height as usize);
+        let mut p = vec![0.0; (w + 1) * (h + 1)];
+        for y in 0..h {
+            let mut row = 0.0;
+            for x in 0..w {
+                row += f64::from(c.data[y * w + x]);
+                p[(y + 1) * (w + 1) + x + 1] = p[y * (w + 1) + x + 1] + row;
+            }
+        }
+        Self { w, h, p }
+    }
+
+    /// The table bilinearly interpolated at `0 ≤ x ≤ w`, `0 ≤ y ≤ h` (exact for texels
+    /// constant over their squares).
+    fn inside(&self, x: f64, y: f64) -> f64 {
+        let (xi, yi) = ((x as usize).min(self.w - 1), (y as usize).min(self.h - 1));
+        let (fx, fy) = (x - xi as f64, y - yi as f64);
+        let q = |i: usize, j: usize| self.p[j * (self.w + 1) + i];
+        let top = q(xi, yi) * (1.0 - fx) + q(xi + 1, yi) * fx;
+        let bottom = q(xi, yi + 1) * (1.0 - fx) + q(xi + 1, yi + 1) * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+
+    /// Integral of the tiled canvas over `[0, x) × [0, y)`, `x, y ≥ 0`: whole tiles, the two
+    /// strips and the corner.
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let (w, h) = (self.w as f64, self.h as f64);
+        let (qx, qy) = ((x / w).floor(), (y / h).floor());
+        let (rx, ry) = (x - qx * w, y - qy * h);
+        qx * qy * self.inside(w, h)
+            + qx * self.inside(w, ry)
+            + qy * self.inside(rx, h)
+            + self.inside(rx, ry)
+    }
+}
+
 /// A `width × height` float texture under construction, values in grey levels (0-255), tiled.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Canvas {
@@ -137,24 +182,30 @@ impl Canvas {
         self.data.iter_mut().for_each(|v| *v = mean + (*v - m) * k);
     }
 
-    /// `src` tiled over a `width × height` grid at `metres_per_texel`, each texel the mean of a
-    /// `k × k` grid of bilinear samples over its footprint (`k = ⌈mpt / mpt_src⌉`, at most 8).
+    /// `src` tiled over a `width × height` grid at `metres_per_texel`: when shrinking, each
+    /// texel is the exact mean of `src` over its footprint (box filter, from the integral image
+    /// of the tiled source); when enlarging, a bilinear sample.
     pub fn resampled(src: &Canvas, width: u32, height: u32, metres_per_texel: f64) -> Canvas {
         let mut out = Canvas::new(width, height, metres_per_texel, 0.0);
         let ratio = metres_per_texel / src.metres_per_texel.max(1e-9);
-        let k = (ratio.ceil() as i64).clamp(1, 8);
-        let inv = 1.0 / (k * k) as f32;
-        for y in 0..out.height as i64 {
-            for x in 0..out.width as i64 {
-                let mut acc = 0.0;
-                for j in 0..k {
-                    for i in 0..k {
-                        let s = (x as f64 + (i as f64 + 0.5) / k as f64) * ratio;
-                        let t = (y as f64 + (j as f64 + 0.5) / k as f64) * ratio;
-                        acc += src.sample(s, t);
-                    }
+        if ratio <= 1.0 {
+            for y in 0..out.height as i64 {
+                for x in 0..out.width as i64 {
+                    let (s, t) = ((x as f64 + 0.5) * ratio, (y as f64 + 0.5) * ratio);
+                    out.set(x, y, src.sample(s, t));
                 }
-                out.set(x, y, acc * inv);
+            }
+            return out;
+        }
+        let integral = Integral::new(src);
+        let area = ratio * ratio;
+        for y in 0..out.height as i64 {
+            let (t0, t1) = (y as f64 * ratio, (y + 1) as f64 * ratio);
+            for x in 0..out.width as i64 {
+                let (s0, s1) = (x as f64 * ratio, (x + 1) as f64 * ratio);
+                let sum = integral.at(s1, t1) - integral.at(s0, t1) - integral.at(s1, t0)
+                    + integral.at(s0, t0);
+                out.set(x, y, (sum / area) as f32);
             }
         }
         out

@@ -112,10 +112,25 @@ pub fn fractal_noise(
         let (px, py) = (cells_x << o, cells_y << o);
         let (sx, sy) = (px as f32 / w as f32, py as f32 / h as f32);
         let octave_seed = mix64(seed ^ u64::from(o));
+        // The lattice of `value_noise` for this octave, hashed once.
+        let lattice: Vec<f32> = (0..py)
+            .flat_map(|j| (0..px).map(move |i| (i, j)))
+            .map(|(i, j)| unit_from_hash(hash3(octave_seed, u64::from(i), u64::from(j))))
+            .collect();
+        let at = |i: u32, j: u32| lattice[(j * px + i) as usize];
         for y in 0..h {
+            let fy = y as f32 * sy;
+            let (j0, ty) = (fy as u32 % py, fy - (fy as u32) as f32);
+            let j1 = (j0 + 1) % py;
+            let sy_s = ty * ty * (3.0 - 2.0 * ty);
             for x in 0..w {
-                let n = value_noise(x as f32 * sx, y as f32 * sy, px, py, octave_seed);
-                out[(y * w + x) as usize] += amplitude * n;
+                let fx = x as f32 * sx;
+                let (i0, tx) = (fx as u32 % px, fx - (fx as u32) as f32);
+                let i1 = (i0 + 1) % px;
+                let sx_s = tx * tx * (3.0 - 2.0 * tx);
+                let top = at(i0, j0) + (at(i1, j0) - at(i0, j0)) * sx_s;
+                let bottom = at(i0, j1) + (at(i1, j1) - at(i0, j1)) * sx_s;
+                out[(y * w + x) as usize] += amplitude * (top + (bottom - top) * sy_s);
             }
         }
         amplitude *= gain;

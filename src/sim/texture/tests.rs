@@ -201,3 +201,61 @@ fn library_builds_every_kind_with_valid_ids() {
     let bytes: usize = lib.textures.iter().map(|t| t.data.len()).sum();
     assert!(bytes < 12 << 20, "{bytes} bytes of texture");
 }
+
+#[test]
+fn fractal_noise_matches_summed_value_noise() {
+    let (w, h, cells) = (40u32, 24u32, 5u32);
+    let n = fractal_noise(w, h, cells, 2, 0.5, 9);
+    // The same sum from `value_noise` directly, then the same [0, 1] rescale.
+    let cy = ((f64::from(cells) * f64::from(h) / f64::from(w)).round() as u32).max(1);
+    let raw: Vec<f32> = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f32, (i / w) as f32);
+            (0..2u32)
+                .map(|o| {
+                    let (px, py) = (cells << o, cy << o);
+                    let s = noise::mix64(9 ^ u64::from(o));
+                    0.5f32.powi(o as i32)
+                        * noise::value_noise(
+                            x * px as f32 / w as f32,
+                            y * py as f32 / h as f32,
+                            px,
+                            py,
+                            s,
+                        )
+                })
+                .sum()
+        })
+        .collect();
+    let (lo, hi) = raw
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+    for (a, r) in n.iter().zip(&raw) {
+        assert!((a - (r - lo) / (hi - lo)).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn shrinking_is_an_exact_box_filter_and_keeps_the_period() {
+    // 1-texel checker at 1 cm → 3 cm texels: each output averages 9 texels (5 of one, 4 of the
+    // other colour); → 2 cm texels: exactly the mean.
+    let mut src = Canvas::new(12, 12, 0.01, 0.0);
+    src.map_rect(
+        0,
+        0,
+        12,
+        12,
+        |x, y, _| if (x + y) % 2 == 0 { 200.0 } else { 0.0 },
+    );
+    let even = Canvas::resampled(&src, 6, 6, 0.02);
+    assert!(even.data.iter().all(|&v| (v - 100.0).abs() < 1e-3));
+    let odd = Canvas::resampled(&src, 5, 5, 0.03);
+    for v in &odd.data {
+        assert!(
+            (v - 1000.0 / 9.0).abs() < 1e-3 || (v - 800.0 / 9.0).abs() < 1e-3,
+            "{v}"
+        );
+    }
+    // Beyond one source tile (15 cm > 12 cm) the pattern continues.
+    assert!((odd.get(4, 4) - odd.get(0, 0)).abs() < 1e-3);
+}
