@@ -59,27 +59,13 @@ fn config() -> EmitConfig {
 }
 
 fn output_fix(f: &GpsFix) -> OutputFix {
-    OutputFix {
-        utc: f.utc(),
-        kind: if f.valid { FixKind::Gps } else { FixKind::None },
-        differential: f.quality.is_differential(),
-        lat_deg: f.lat_deg.unwrap_or(0.0),
-        lon_deg: f.lon_deg.unwrap_or(0.0),
-        alt_msl_m: f.alt_msl_m,
-        geoid_sep_m: f.geoid_sep_m,
-        sats_used: f.sats_used,
-        hdop: f.hdop,
-        pdop: f.pdop,
-        vdop: f.vdop,
-        used_prns: f.used_prns.clone(),
-        speed_mps: f.speed_mps,
-        course_deg: f.course_deg,
-        sigma: Some(OutputSigma {
-            lat_m: 1.8,
-            lon_m: 1.3,
-            alt_m: Some(3.2),
-        }),
-    }
+    let kind = if f.valid { FixKind::Gps } else { FixKind::None };
+    let sigma = OutputSigma {
+        lat_m: 1.8,
+        lon_m: 1.3,
+        alt_m: Some(3.2),
+    };
+    OutputFix::from_gps_fix(f, f.utc(), kind, Some(sigma))
 }
 
 /// Decodes `bytes`; the completed fixes (the last epoch flushed).

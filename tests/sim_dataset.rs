@@ -56,6 +56,7 @@ fn sim_writes_the_contract_layout_for_three_seconds() {
     let mut src = OursSource::open(&out).expect("our reader accepts the dataset");
     let info = src.info().clone();
     assert_eq!((info.frames, info.width, info.height), (90, 320, 240));
+    assert_eq!(info.dashboard_rows, 24, "city-loop: a tenth of 240 rows");
     assert_eq!(info.fps, 30.0);
     assert_eq!(
         info.utc_start.and_utc().to_rfc3339(),
@@ -102,6 +103,40 @@ fn sim_writes_the_contract_layout_for_three_seconds() {
         png_size(&out.join("contact_sheet.png")).expect("sheet"),
         (4 * 324 + 4, 4 * 244 + 12)
     );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// `navgate eval --baseline raw-gps` on a simulated dataset finds the error level the simulator
+/// put into its GPS (NMEA rounding: 1e-5 arc-minute ≈ 2 cm).
+#[test]
+fn eval_of_the_raw_gps_reports_the_simulated_error() {
+    let out = tmp_dir("sim-eval");
+    let sim = Command::new(env!("CARGO_BIN_EXE_navgate"))
+        .args(["sim", "--scenario", "canyon", "--seconds", "15", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs navgate sim");
+    assert!(sim.status.success(), "{}", String::from_utf8_lossy(&sim.stderr));
+    let last = |o: &std::process::Output| -> serde_json::Value {
+        let text = String::from_utf8_lossy(&o.stdout).to_string();
+        serde_json::from_str(text.lines().last().expect("a line")).expect("JSON")
+    };
+    let simulated = last(&sim)["gps_error"].clone();
+    let eval = Command::new(env!("CARGO_BIN_EXE_navgate"))
+        .arg("eval")
+        .arg(&out)
+        .args(["--baseline", "raw-gps"])
+        .output()
+        .expect("runs navgate eval");
+    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    let scored = last(&eval);
+    assert_eq!(scored["frames"], simulated["count"]);
+    for (e, s) in [("mean_error_m", "mean_m"), ("max_error_m", "max_m")] {
+        let (e, s) = (scored[e].as_f64().expect(e), simulated[s].as_f64().expect(s));
+        assert!((e - s).abs() < 0.02, "{e} vs simulated {s}");
+        assert!(s > 0.3, "a real error level, not zero: {s}");
+    }
+    assert!(out.join("eval-raw-gps/report.md").is_file());
     let _ = std::fs::remove_dir_all(&out);
 }
 

@@ -66,27 +66,13 @@ fn check_line(text: &str) {
 
 /// The fix as the gateway would emit it: a valid fix as `kind` (chosen by the input), else none.
 fn output_fix(f: &GpsFix, kind: FixKind) -> OutputFix {
-    OutputFix {
-        utc: f.utc(),
-        kind: if f.valid { kind } else { FixKind::None },
-        differential: f.quality.is_differential(),
-        lat_deg: f.lat_deg.unwrap_or(0.0),
-        lon_deg: f.lon_deg.unwrap_or(0.0),
-        alt_msl_m: f.alt_msl_m,
-        geoid_sep_m: f.geoid_sep_m,
-        sats_used: f.sats_used,
-        hdop: f.hdop,
-        pdop: f.pdop,
-        vdop: f.vdop,
-        used_prns: f.used_prns.clone(),
-        speed_mps: f.speed_mps,
-        course_deg: f.course_deg,
-        sigma: f.sigma.map(|s| OutputSigma {
-            lat_m: s.lat_m,
-            lon_m: s.lon_m,
-            alt_m: s.alt_m,
-        }),
-    }
+    let kind = if f.valid { kind } else { FixKind::None };
+    let sigma = f.sigma.map(|s| OutputSigma {
+        lat_m: s.lat_m,
+        lon_m: s.lon_m,
+        alt_m: s.alt_m,
+    });
+    OutputFix::from_gps_fix(f, f.utc(), kind, sigma)
 }
 
 /// Emits `f`, decodes the sentences back and checks them.

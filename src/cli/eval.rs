@@ -1,13 +1,18 @@
-//! `navgate eval DATASET --run RUNDIR [--report DIR]`: a run scored against the dataset's ground
+//! `navgate eval DATASET --run RUNDIR|--baseline raw-gps [--report DIR]`: a run scored against the dataset's ground
 //! truth; a short summary, then one JSON object on the last line.
 
 use super::EvalArgs;
-use crate::eval::run_eval;
+use crate::eval::{run_eval_input, RunInput};
 use std::io::Write;
 use std::process::ExitCode;
 
 pub(super) fn eval(args: EvalArgs) -> anyhow::Result<ExitCode> {
-    let (report, out_dir) = run_eval(&args.dataset, &args.run, args.report.as_deref())?;
+    let input = match (&args.run, args.baseline) {
+        (Some(run), _) => RunInput::Dir(run),
+        (None, Some(b)) => RunInput::Baseline(b),
+        (None, None) => anyhow::bail!("give --run RUNDIR or --baseline NAME"),
+    };
+    let (report, out_dir) = run_eval_input(&args.dataset, input, args.report.as_deref())?;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let e = &report.errors;

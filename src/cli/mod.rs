@@ -1,4 +1,4 @@
-//! The command-line contract: `navgate run | demo | nmea check`. Machine-readable commands end
+//! The command-line contract: `navgate run | demo | nmea check | sim | eval`. Machine-readable commands end
 //! with one JSON object on the last line. Names and flags are stable once released.
 
 mod check;
@@ -78,8 +78,12 @@ pub struct EvalArgs {
     #[arg(value_name = "DATASET")]
     pub dataset: PathBuf,
     /// Run folder holding trajectory.csv (and timing.csv if measured).
-    #[arg(long, value_name = "RUNDIR")]
-    pub run: PathBuf,
+    #[arg(long, value_name = "RUNDIR", required_unless_present = "baseline")]
+    pub run: Option<PathBuf>,
+    /// Score a baseline computed from the dataset instead of a run: `raw-gps` = the receiver's
+    /// fixes as received (report default: DATASET/eval-raw-gps).
+    #[arg(long, value_name = "NAME", conflicts_with = "run")]
+    pub baseline: Option<crate::eval::Baseline>,
     /// Where report.md and trajectory.svg go (default: the run folder).
     #[arg(long, value_name = "DIR")]
     pub report: Option<PathBuf>,

@@ -16,7 +16,7 @@ pub mod report;
 pub use csv::{read_timing_csv, read_trajectory_csv, trajectory_csv, write_trajectory_csv};
 pub use metrics::{align_se2, Matched, Se2};
 pub use outage::Outage;
-pub use report::{evaluate, run_eval, EvalReport};
+pub use report::{evaluate, run_eval, run_eval_input, Baseline, EvalReport, RunInput};
 
 use crate::geo::{LocalTangentPlane, Wgs84};
 use crate::sensors::dataset::{DatasetError, GpsLog};
@@ -127,6 +127,13 @@ pub enum EvalError {
         "{path}: no row with a position lies within the ground truth's {t0_s:.3}..{t1_s:.3} s"
     )]
     NoOverlap { path: PathBuf, t0_s: f64, t1_s: f64 },
+    /// A baseline the dataset cannot provide.
+    #[error("{path}: no {baseline} baseline: {detail}")]
+    NoBaseline {
+        path: PathBuf,
+        baseline: &'static str,
+        detail: String,
+    },
 }
 
 /// The receiver's log as a run: valid fixes → `source = gps` at their ENU position in `ltp`

@@ -163,12 +163,45 @@ fn polylines(points: impl Iterator<Item = Option<[f64; 2]>>) -> Vec<Vec<[f64; 2]
     out
 }
 
+/// What `navgate eval` scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunInput<'a> {
+    /// A run folder: `trajectory.csv` and optionally `timing.csv`.
+    Dir(&'a Path),
+    /// A baseline computed from the dataset itself.
+    Baseline(Baseline),
+}
+
+/// Reference trajectories computed from a dataset's own recordings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Baseline {
+    /// The receiver's fixes as received (`gps.nmea` through [`trajectory_from_gps_log`]).
+    RawGps,
+}
+
+impl Baseline {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Baseline::RawGps => "raw-gps",
+        }
+    }
+}
+
 /// `navgate eval`: reads the dataset's ground truth (and GPS log) and the run, evaluates, and
 /// writes `report.md`, `trajectory.svg`, `outage_errors.csv` and `eval.json` into `report_dir`
-/// (default: the run folder).
+/// (default: the run folder; for a baseline `DATASET/eval-<baseline>`).
 pub fn run_eval(
     dataset: &Path,
     run_dir: &Path,
+    report_dir: Option<&Path>,
+) -> Result<(EvalReport, PathBuf), EvalError> {
+    run_eval_input(dataset, RunInput::Dir(run_dir), report_dir)
+}
+
+/// [`run_eval`] for any [`RunInput`].
+pub fn run_eval_input(
+    dataset: &Path,
+    input: RunInput<'_>,
     report_dir: Option<&Path>,
 ) -> Result<(EvalReport, PathBuf), EvalError> {
     let source = open_dataset(dataset)?;
@@ -177,13 +210,36 @@ pub fn run_eval(
         .ok_or_else(|| EvalError::NoGroundTruth {
             path: dataset.to_path_buf(),
         })?;
-    let traj_path = run_dir.join("trajectory.csv");
-    let rows = read_trajectory_csv(&traj_path)?;
-    let timing_path = run_dir.join("timing.csv");
-    let timing = if timing_path.is_file() {
-        Some(read_timing_csv(&timing_path)?)
-    } else {
-        None
+    let ltp = gt.origin().and_then(|o| LocalTangentPlane::new(o).ok());
+    let (rows, timing, traj_path, run_label, default_out) = match input {
+        RunInput::Dir(run_dir) => {
+            let traj_path = run_dir.join("trajectory.csv");
+            let rows = read_trajectory_csv(&traj_path)?;
+            let timing_path = run_dir.join("timing.csv");
+            let timing = if timing_path.is_file() {
+                Some(read_timing_csv(&timing_path)?)
+            } else {
+                None
+            };
+            let label = run_dir.display().to_string();
+            (rows, timing, traj_path, label, run_dir.to_path_buf())
+        }
+        RunInput::Baseline(b) => {
+            let gps_path = dataset.join("gps.nmea");
+            let rows = match (source.gps_log(), ltp.as_ref()) {
+                (Some(log), Some(ltp)) => trajectory_from_gps_log(log, ltp),
+                _ => {
+                    return Err(EvalError::NoBaseline {
+                        path: dataset.to_path_buf(),
+                        baseline: b.as_str(),
+                        detail: "needs a GPS log and a geodetic origin".into(),
+                    })
+                }
+            };
+            let label = format!("baseline {}", b.as_str());
+            let out = dataset.join(format!("eval-{}", b.as_str()));
+            (rows, None, gps_path, label, out)
+        }
     };
     let (t0_s, t1_s) = gt.t_range_s().unwrap_or((f64::NAN, f64::NAN));
     let report =
@@ -192,7 +248,7 @@ pub fn run_eval(
             t0_s,
             t1_s,
         })?;
-    let out_dir = report_dir.unwrap_or(run_dir).to_path_buf();
+    let out_dir = report_dir.map_or(default_out, Path::to_path_buf);
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |cause| EvalError::Io { path, cause }
@@ -204,17 +260,11 @@ pub fn run_eval(
     };
     write(
         "report.md",
-        &report.to_markdown(
-            &dataset.display().to_string(),
-            &run_dir.display().to_string(),
-        ),
+        &report.to_markdown(&dataset.display().to_string(), &run_label),
     )?;
-    let raw_gps = match (
-        source.gps_log(),
-        gt.origin().and_then(|o| LocalTangentPlane::new(o).ok()),
-    ) {
+    let raw_gps = match (source.gps_log(), ltp.as_ref()) {
         (Some(log), Some(ltp)) => polylines(
-            trajectory_from_gps_log(log, &ltp)
+            trajectory_from_gps_log(log, ltp)
                 .iter()
                 .map(|r| r.has_position().then_some([r.east_m, r.north_m])),
         ),
@@ -242,7 +292,7 @@ pub fn run_eval(
         })
         .collect();
     let svg = trajectory_svg(&PlotInput {
-        title: &format!("{} — {}", dataset.display(), run_dir.display()),
+        title: &format!("{} — {run_label}", dataset.display()),
         ground_truth: &ground_truth,
         raw_gps: &raw_gps,
         estimate: &estimate,

@@ -202,23 +202,12 @@ impl Gateway {
             self.last_fix_emit = Some(t);
         }
         let mut out = match usable {
-            Some(f) => OutputFix {
+            Some(f) => OutputFix::from_gps_fix(
+                f,
                 utc,
-                kind: passthrough_kind(f),
-                differential: f.quality.is_differential(),
-                lat_deg: f.lat_deg.unwrap_or(0.0),
-                lon_deg: f.lon_deg.unwrap_or(0.0),
-                alt_msl_m: f.alt_msl_m,
-                geoid_sep_m: f.geoid_sep_m,
-                sats_used: f.sats_used,
-                hdop: f.hdop,
-                pdop: f.pdop,
-                vdop: f.vdop,
-                used_prns: f.used_prns.clone(),
-                speed_mps: f.speed_mps,
-                course_deg: f.course_deg,
-                sigma: fix_sigma(f, self.cfg.uere_m),
-            },
+                passthrough_kind(f),
+                fix_sigma(f, self.cfg.uere_m),
+            ),
             None => none_fix(utc),
         };
         if out.kind == FixKind::None {

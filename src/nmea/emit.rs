@@ -9,7 +9,7 @@
 //! | `none`      | 0           | V / N           | 1       | mode 1   |
 
 use super::checksum::{hex_pair, xor_checksum};
-use super::fix::MPS_PER_KNOT;
+use super::fix::{GpsFix, MPS_PER_KNOT};
 use chrono::{Datelike, NaiveDateTime, Timelike};
 use std::fmt::Write;
 
@@ -99,6 +99,35 @@ pub struct OutputFix {
     pub speed_mps: Option<f64>,
     pub course_deg: Option<f64>,
     pub sigma: Option<OutputSigma>,
+}
+
+impl OutputFix {
+    /// A received fix as output with `utc`, `kind` and `sigma`; lat/lon 0 when absent (ignored
+    /// for [`FixKind::None`]).
+    pub fn from_gps_fix(
+        f: &GpsFix,
+        utc: Option<NaiveDateTime>,
+        kind: FixKind,
+        sigma: Option<OutputSigma>,
+    ) -> Self {
+        OutputFix {
+            utc,
+            kind,
+            differential: f.quality.is_differential(),
+            lat_deg: f.lat_deg.unwrap_or(0.0),
+            lon_deg: f.lon_deg.unwrap_or(0.0),
+            alt_msl_m: f.alt_msl_m,
+            geoid_sep_m: f.geoid_sep_m,
+            sats_used: f.sats_used,
+            hdop: f.hdop,
+            pdop: f.pdop,
+            vdop: f.vdop,
+            used_prns: f.used_prns.clone(),
+            speed_mps: f.speed_mps,
+            course_deg: f.course_deg,
+            sigma,
+        }
+    }
 }
 
 /// Appends `*hh\r\n` to a sentence started with `$`.

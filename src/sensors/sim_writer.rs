@@ -20,6 +20,7 @@ use crate::sim::gps_model::nmea_out::{epoch_lines, receiver_emit_config};
 use crate::sim::gps_model::{simulate, GpsTrack};
 use crate::sim::lighting::Sun;
 use crate::sim::render::{metered_mean, next_exposure, RenderOptions, Renderer};
+use crate::sim::gps_model::stats::ErrorStats;
 use crate::sim::route::Route;
 use crate::sim::scenario::Scenario;
 use crate::sim::scene::Scene;
@@ -93,6 +94,9 @@ pub struct SimSummary {
     pub out: PathBuf,
     pub gps_fixes: usize,
     pub outage_seconds: f64,
+    /// The simulated receiver's horizontal error over the written fixes (what `navgate eval
+    /// --baseline raw-gps` must find again); `None` for fewer than 10 fixes.
+    pub gps_error: Option<ErrorStats>,
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SimWriteError + '_ {
@@ -156,6 +160,10 @@ pub fn write_dataset(
     write_text(&out.join("times.txt"), &times)?;
     write_text(&out.join("scenario.toml"), scenario_text)?;
     write_text(&out.join("rig.toml"), &rig_to_toml(rig))?;
+    let render_opts = RenderOptions {
+        dashboard_rows: (sc.camera.dashboard_fraction * f64::from(rig.left.height)).round() as u32,
+        ..opts.render
+    };
     let info = DatasetInfo {
         name: sc.scenario.name.clone(),
         frames,
@@ -164,6 +172,7 @@ pub fn write_dataset(
         height: rig.left.height,
         utc_start: sc.scenario.utc_start.naive_utc(),
         origin,
+        dashboard_rows: render_opts.dashboard_rows,
     };
     write_text(&out.join("dataset.toml"), &info.to_toml())?;
     // Scenes: one per lighting entry in use (same geometry), one renderer.
@@ -173,7 +182,7 @@ pub fn write_dataset(
         .map(|k| Sun::new(&sc.lighting_for_lap(k), o.lat_deg, sc.scenario.utc_start))
         .collect();
     let scenes: Vec<Scene> = suns.iter().map(|s| city.scene(&lib, s)).collect();
-    let renderer = Renderer::new(&scenes[0], rig, opts.render);
+    let renderer = Renderer::new(&scenes[0], rig, render_opts);
     let frame_ctx = FrameCtx {
         route: &route,
         city: &city,
@@ -186,9 +195,7 @@ pub fn write_dataset(
         seed: sc.scenario.seed,
     };
     let exposure0 = frame_ctx.warm_up_exposure();
-    let sheet_at: Vec<usize> = (0..SHEET_FRAMES)
-        .map(|i| i * (frames - 1) / (SHEET_FRAMES - 1).max(1))
-        .collect();
+    let sheet_at = sheet_frames(&route, frames, fps);
     let threads = opts.threads.clamp(1, 16);
     let done = AtomicUsize::new(0);
     let failed = AtomicBool::new(false);
@@ -233,7 +240,33 @@ pub fn write_dataset(
         out: out.to_path_buf(),
         gps_fixes: track.fixes(),
         outage_seconds: track.outage_seconds(),
+        gps_error: ErrorStats::from_errors(&track.fix_errors_m()),
     })
+}
+
+/// Contact-sheet frames evenly spaced in distance travelled (a red-light stop would otherwise
+/// fill the sheet with one view), evenly in time when the vehicle never moves.
+fn sheet_frames(route: &Route, frames: usize, fps: f64) -> Vec<usize> {
+    let s_at = |k: usize| route.state(k as f64 / fps).s_m;
+    let (s0, s1) = (s_at(0), s_at(frames - 1));
+    let mut at: Vec<usize> = if s1 - s0 < 1.0 {
+        (0..SHEET_FRAMES)
+            .map(|i| i * (frames - 1) / (SHEET_FRAMES - 1).max(1))
+            .collect()
+    } else {
+        let mut k = 0;
+        (0..SHEET_FRAMES)
+            .map(|i| {
+                let goal = s0 + (s1 - s0) * i as f64 / (SHEET_FRAMES - 1).max(1) as f64;
+                while k + 1 < frames && s_at(k) < goal {
+                    k += 1;
+                }
+                k
+            })
+            .collect()
+    };
+    at.dedup();
+    at
 }
 
 fn progress_line(done: usize, frames: usize, since: Instant) {

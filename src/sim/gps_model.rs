@@ -100,6 +100,14 @@ impl GpsTrack {
         self.epochs.iter().filter(|e| e.fix.is_some()).count()
     }
 
+    /// Horizontal errors `(east, north)` of the fixes, metres (fix minus truth).
+    pub fn fix_errors_m(&self) -> Vec<[f64; 2]> {
+        self.epochs
+            .iter()
+            .filter_map(|e| e.fix.as_ref().map(|f| [f.error_m[0], f.error_m[1]]))
+            .collect()
+    }
+
     /// Epochs without a fix (each stands for one second).
     pub fn outage_seconds(&self) -> f64 {
         self.epochs.iter().filter(|e| e.fix.is_none()).count() as f64

@@ -122,10 +122,18 @@ pub struct CameraSection {
     /// Height of the left camera above the road, metres.
     #[serde(default = "default_camera_height")]
     pub height_m: f64,
+    /// Fraction of the image height at the bottom showing the car's dashboard (0..0.5); the
+    /// SLAM masks it (`dashboard_rows` in `dataset.toml`).
+    #[serde(default = "default_dashboard_fraction")]
+    pub dashboard_fraction: f64,
 }
 
 fn default_camera_height() -> f64 {
     1.4
+}
+
+fn default_dashboard_fraction() -> f64 {
+    0.1
 }
 
 /// Sun and sky of one lap. Units: a horizontal surface under a zenith sun of `sun = 1` receives 1.

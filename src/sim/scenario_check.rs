@@ -206,7 +206,8 @@ impl Scenario {
             );
         }
         within("camera.fps", c.fps, 1.0, 60.0)?;
-        within("camera.height_m", c.height_m, 0.5, 4.0)
+        within("camera.height_m", c.height_m, 0.5, 4.0)?;
+        within("camera.dashboard_fraction", c.dashboard_fraction, 0.0, 0.5)
     }
 
     fn check_city(&self) -> Result<GridSize, Check> {

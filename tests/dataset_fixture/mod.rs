@@ -157,6 +157,7 @@ pub fn write_ours(
         height,
         utc_start: utc_start(),
         origin: ORIGIN,
+        dashboard_rows: 0,
     };
     std::fs::write(dir.join("dataset.toml"), info.to_toml()).expect("dataset.toml");
     std::fs::write(dir.join("rig.toml"), rig_to_toml(&rig(width, height))).expect("rig.toml");

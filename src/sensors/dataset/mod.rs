@@ -56,6 +56,10 @@ pub trait FrameSource: Send {
     fn gps_log(&self) -> Option<&GpsLog>;
     /// Which layout was read.
     fn layout(&self) -> DatasetLayout;
+    /// Bottom image rows that show the car's dashboard and must be masked (0: none).
+    fn dashboard_rows(&self) -> u32 {
+        0
+    }
 }
 
 /// The on-disk layouts [`open_dataset`] recognises.

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! DIR/dataset.toml      [dataset] name, frames, fps, width, height, utc_start (RFC 3339),
-//!                       origin_lat_deg, origin_lon_deg, origin_h_m
+//!                       origin_lat_deg, origin_lon_deg, origin_h_m, dashboard_rows (default 0)
 //! DIR/rig.toml          the rig TOML (camera::calib_formats)
 //! DIR/times.txt         seconds since start, one line per frame
 //! DIR/left/000000.png   8-bit grey; DIR/right/000000.png likewise
@@ -32,6 +32,8 @@ pub struct DatasetInfo {
     pub utc_start: NaiveDateTime,
     /// Origin of the ENU frame of the ground truth.
     pub origin: Wgs84,
+    /// Bottom image rows showing the car's dashboard (masked by the SLAM); 0 when absent.
+    pub dashboard_rows: u32,
 }
 
 #[derive(Debug, serde::Deserialize)]
@@ -50,6 +52,8 @@ struct DatasetTable {
     origin_lat_deg: f64,
     origin_lon_deg: f64,
     origin_h_m: f64,
+    #[serde(default)]
+    dashboard_rows: u32,
 }
 
 /// 1-based line of byte `offset` in `text`.
@@ -102,13 +106,14 @@ impl DatasetInfo {
             height: d.height,
             utc_start,
             origin,
+            dashboard_rows: d.dashboard_rows,
         })
     }
 
     /// `dataset.toml` text for this table.
     pub fn to_toml(&self) -> String {
         format!(
-            "[dataset]\nname = {:?}\nframes = {}\nfps = {:?}\nwidth = {}\nheight = {}\nutc_start = \"{}\"\norigin_lat_deg = {:?}\norigin_lon_deg = {:?}\norigin_h_m = {:?}\n",
+            "[dataset]\nname = {:?}\nframes = {}\nfps = {:?}\nwidth = {}\nheight = {}\nutc_start = \"{}\"\norigin_lat_deg = {:?}\norigin_lon_deg = {:?}\norigin_h_m = {:?}\ndashboard_rows = {}\n",
             self.name,
             self.frames,
             self.fps,
@@ -117,7 +122,8 @@ impl DatasetInfo {
             self.utc_start.and_utc().to_rfc3339_opts(chrono::SecondsFormat::AutoSi, true),
             self.origin.lat_deg,
             self.origin.lon_deg,
-            self.origin.h_m
+            self.origin.h_m,
+            self.dashboard_rows
         )
     }
 }
@@ -251,6 +257,10 @@ impl FrameSource for OursSource {
 
     fn layout(&self) -> DatasetLayout {
         DatasetLayout::Ours
+    }
+
+    fn dashboard_rows(&self) -> u32 {
+        self.info.dashboard_rows
     }
 }
 
