@@ -116,7 +116,11 @@ fn eval_of_the_raw_gps_reports_the_simulated_error() {
         .arg(&out)
         .output()
         .expect("runs navgate sim");
-    assert!(sim.status.success(), "{}", String::from_utf8_lossy(&sim.stderr));
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
     let last = |o: &std::process::Output| -> serde_json::Value {
         let text = String::from_utf8_lossy(&o.stdout).to_string();
         serde_json::from_str(text.lines().last().expect("a line")).expect("JSON")
@@ -128,11 +132,18 @@ fn eval_of_the_raw_gps_reports_the_simulated_error() {
         .args(["--baseline", "raw-gps"])
         .output()
         .expect("runs navgate eval");
-    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    assert!(
+        eval.status.success(),
+        "{}",
+        String::from_utf8_lossy(&eval.stderr)
+    );
     let scored = last(&eval);
     assert_eq!(scored["frames"], simulated["count"]);
     for (e, s) in [("mean_error_m", "mean_m"), ("max_error_m", "max_m")] {
-        let (e, s) = (scored[e].as_f64().expect(e), simulated[s].as_f64().expect(s));
+        let (e, s) = (
+            scored[e].as_f64().expect(e),
+            simulated[s].as_f64().expect(s),
+        );
         assert!((e - s).abs() < 0.02, "{e} vs simulated {s}");
         assert!(s > 0.3, "a real error level, not zero: {s}");
     }

@@ -202,12 +202,9 @@ impl Gateway {
             self.last_fix_emit = Some(t);
         }
         let mut out = match usable {
-            Some(f) => OutputFix::from_gps_fix(
-                f,
-                utc,
-                passthrough_kind(f),
-                fix_sigma(f, self.cfg.uere_m),
-            ),
+            Some(f) => {
+                OutputFix::from_gps_fix(f, utc, passthrough_kind(f), fix_sigma(f, self.cfg.uere_m))
+            }
             None => none_fix(utc),
         };
         if out.kind == FixKind::None {
