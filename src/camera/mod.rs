@@ -23,7 +23,7 @@ pub mod distortion;
 pub mod epipolar;
 pub mod projection;
 #[cfg(test)]
-mod testutil;
+pub(crate) mod testutil;
 pub mod triangulate;
 
 pub use calib_formats::{

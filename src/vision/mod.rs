@@ -2,5 +2,8 @@
 
 pub mod corners;
 pub mod image;
+pub mod patch;
+pub mod search;
+pub mod warp;
 
 pub use image::GrayImage;
