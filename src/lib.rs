@@ -10,6 +10,7 @@
 //! - [`camera`]: stereo rig model (Brown-Conrady distortion, analytic Jacobians, triangulation,
 //!   epipolar geometry) and calibration file formats (ours, OpenCV, KITTI, EuRoC).
 //! - [`vision`]: grey images and feature detection.
+//! - [`slam`]: the low level: EKF of one sub-map (state, motion, measurement, update, landmarks).
 //! - [`sim`]: the simulated city (scenarios, city builder, route, renderer, GPS error model).
 //! - [`eval`]: scoring a run against ground truth (errors, ATE, drift, outages, report).
 //!
@@ -33,5 +34,7 @@ pub mod outputs;
 pub mod pipeline;
 pub mod sensors;
 pub mod sim;
+/// Stereo visual SLAM (thesis ch. 4): the per-sub-map EKF.
+pub mod slam;
 pub mod time;
 pub mod vision;

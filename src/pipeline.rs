@@ -5,6 +5,9 @@
 //!   "navgate-core" thread: GatewayCore (decoder → epochs → output policy), ticks every ≤ 10 ms
 //!   ──Cycle (bounded 4, try_send: a stale cycle is dropped and counted)──▶ outputs::nmea_port
 //! ```
+//! `navgate replay` ([`replay_dataset`]): a frame-decoding thread feeds the SLAM on the calling
+//! thread through a bounded queue.
+//!
 //! A regular file as GPS input is replayed on the 9600-baud fake clock of
 //! [`crate::gateway::replay`] (deterministic, as fast as the machine goes).
 
@@ -12,7 +15,9 @@ use crate::config::Config;
 use crate::gateway::{replay, GatewayCore, GatewayStats, OutputCycle, ReplayEvent};
 use crate::nmea::NmeaStats;
 use crate::outputs::nmea_port::{Cycle, NmeaOutput, OutputCounters, OutputTarget};
+use crate::sensors::dataset::FrameSource;
 use crate::sensors::gps_serial::{spawn_gps_reader, GpsInputSpec, SourceEvent};
+use crate::slam::{LocalEstimate, LowLevel};
 use crate::time::Timestamp;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -207,4 +212,55 @@ fn finish(
         sentences_dropped: counters.sentences_dropped.load(Ordering::Relaxed),
         output_reopens: counters.reopens.load(Ordering::Relaxed),
     }
+}
+
+/// Frames decoded ahead of the SLAM in a replay.
+const REPLAY_FRAME_QUEUE: usize = 8;
+
+/// Totals of a dataset replay.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct ReplayCounts {
+    pub frames: usize,
+    /// Frames the reader could not decode (counted and skipped).
+    pub bad_frames: usize,
+}
+
+/// Offline replay, as fast as the machine goes: a `navgate-frames` thread decodes the dataset's
+/// frames into a bounded queue (blocking: a replay drops nothing) and the calling thread runs
+/// `slam` on each, so PNG decoding never counts in the SLAM's frame time. `on_estimate` sees
+/// every estimate in frame order.
+pub fn replay_dataset(
+    mut source: Box<dyn FrameSource>,
+    slam: &mut LowLevel,
+    mut on_estimate: impl FnMut(&LocalEstimate),
+) -> Result<ReplayCounts, PipelineError> {
+    let (tx, rx) = std::sync::mpsc::sync_channel(REPLAY_FRAME_QUEUE);
+    let reader = std::thread::Builder::new()
+        .name("navgate-frames".into())
+        .spawn(move || {
+            while let Some(frame) = source.next_frame() {
+                if tx.send(frame).is_err() {
+                    break;
+                }
+            }
+        })
+        .map_err(|e| PipelineError::Thread("frames", e))?;
+    let mut counts = ReplayCounts::default();
+    for frame in rx {
+        match frame {
+            Ok(f) => {
+                let estimate = slam.step(&f.left, &f.right, f.t.as_secs_f64());
+                counts.frames += 1;
+                on_estimate(&estimate);
+            }
+            Err(e) => {
+                counts.bad_frames += 1;
+                tracing::warn!("frame skipped: {e}");
+            }
+        }
+    }
+    reader.join().map_err(|_| {
+        PipelineError::Thread("frames", std::io::Error::other("frame reader panicked"))
+    })?;
+    Ok(counts)
 }

@@ -1,9 +1,10 @@
-//! The command-line contract: `navgate run | demo | nmea check | sim | eval`. Machine-readable commands end
+//! The command-line contract: `navgate run | demo | nmea check | sim | replay | eval`. Machine-readable commands end
 //! with one JSON object on the last line. Names and flags are stable once released.
 
 mod check;
 mod demo;
 mod eval;
+mod replay;
 mod run;
 mod sim;
 
@@ -30,6 +31,9 @@ pub enum Command {
     Demo(DemoArgs),
     /// Score a run (trajectory.csv, timing.csv) against a dataset's ground truth; last line JSON.
     Eval(EvalArgs),
+    /// Run the SLAM over a dataset as fast as it goes; writes trajectory.csv (and timing.csv);
+    /// last line JSON.
+    Replay(ReplayArgs),
     /// Render a scenario into a dataset (stereo PNGs, GPS NMEA, ground truth); last line JSON.
     Sim(SimArgs),
     /// NMEA tools.
@@ -90,6 +94,38 @@ pub struct EvalArgs {
 }
 
 #[derive(Debug, clap::Args)]
+pub struct ReplayArgs {
+    /// Dataset folder (our layout, KITTI odometry or EuRoC ASL).
+    #[arg(value_name = "DATASET")]
+    pub dataset: PathBuf,
+    /// Fuse the dataset's GPS log (`on`) or vision only (`off`).
+    #[arg(long, value_enum, default_value = "off")]
+    pub gps: replay::GpsMode,
+    /// Run folder for trajectory.csv and timing.csv (default: DATASET/runs/replay).
+    #[arg(long, value_name = "RUNDIR")]
+    pub out: Option<PathBuf>,
+    /// Also write timing.csv (per frame, per task).
+    #[arg(long)]
+    pub timing: bool,
+    /// Measurement model (default: point, the thesis's).
+    #[arg(long, value_enum)]
+    pub measurement: Option<crate::slam::MeasurementModel>,
+    /// Patch warp (default: fronto-parallel, the thesis's).
+    #[arg(long, value_enum)]
+    pub warp: Option<crate::slam::PatchWarp>,
+    /// Initialise landmarks while fewer than this many are visible.
+    #[arg(long, value_name = "N")]
+    pub min_visible: Option<usize>,
+    /// Any low-level parameter, as TOML (`--slam pixel_sigma=0.5 --slam init_depth_m=[3,40]`);
+    /// keys are those of `slam::LowLevelConfig`, applied after the other flags.
+    #[arg(long, value_name = "KEY=VALUE")]
+    pub slam: Vec<String>,
+    /// Print progress on stderr.
+    #[arg(long)]
+    pub progress: bool,
+}
+
+#[derive(Debug, clap::Args)]
 pub struct SimArgs {
     /// A shipped scenario (city-loop, bus-line, open-road, canyon) or a scenario TOML file.
     #[arg(long, value_name = "NAME|FILE")]
@@ -134,6 +170,7 @@ pub fn main() -> ExitCode {
         Command::Demo(args) => demo::demo(args),
         Command::Sim(args) => sim::sim(args),
         Command::Eval(args) => eval::eval(args),
+        Command::Replay(args) => replay::replay(args),
         Command::Nmea {
             command:
                 NmeaCommand::Check {

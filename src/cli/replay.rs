@@ -1,0 +1,190 @@
+//! `navgate replay DATASET [--gps on|off] [--out RUNDIR] [--timing]`: the SLAM over a recorded
+//! dataset as fast as it goes; writes `trajectory.csv` and `timing.csv` into RUNDIR and prints
+//! one JSON object as its last line.
+//!
+//! Frame of the trajectory with `--gps off`: the first camera's ground plane, `east = x`
+//! (right), `north = z` (forward), which with `up = −y` is right-handed; `lat`/`lon` are empty
+//! (no geodetic anchor). `navgate eval` SE(2)-aligns such a run to the ground truth.
+
+use super::ReplayArgs;
+use crate::eval::{write_trajectory_csv, Source, TrajectoryRow};
+use crate::pipeline::replay_dataset;
+use crate::sensors::dataset::open_dataset;
+use crate::slam::{LocalEstimate, LowLevel, LowLevelConfig};
+use anyhow::{bail, Context};
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::process::ExitCode;
+
+/// The `timing.csv` header (per frame; milliseconds).
+pub const TIMING_HEADER: &str =
+    "frame,t,total_ms,selection_ms,measurement_ms,update_ms,initialisation_ms,landmarks,visible,measured,initialised,lost";
+
+pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
+    if args.gps == GpsMode::On {
+        bail!(
+            "--gps on: GPS fusion is not part of this build yet; replay with --gps off \
+             (vision only) and score the receiver with `navgate eval --baseline raw-gps`"
+        );
+    }
+    let source = open_dataset(&args.dataset)?;
+    let rig = *source.rig();
+    let dashboard_rows = source.dashboard_rows();
+    let frames_total = source.len();
+    let mut cfg = LowLevelConfig::default();
+    if let Some(m) = args.measurement {
+        cfg.measurement = m;
+    }
+    if let Some(w) = args.warp {
+        cfg.warp = w;
+    }
+    if let Some(n) = args.min_visible {
+        cfg.min_visible = n;
+    }
+    if !args.slam.is_empty() {
+        cfg = with_overrides(&cfg, &args.slam)?;
+    }
+    cfg.validate()?;
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.dataset.join("runs").join("replay"));
+    std::fs::create_dir_all(&out_dir)
+        .with_context(|| format!("cannot create {}", out_dir.display()))?;
+
+    let mut slam = LowLevel::new(rig, cfg, dashboard_rows);
+    let mut rows: Vec<TrajectoryRow> = Vec::with_capacity(frames_total.unwrap_or(0));
+    let mut timing = String::from(TIMING_HEADER);
+    timing.push('\n');
+    let mut totals_ms: Vec<f64> = Vec::new();
+    let (mut landmarks_sum, mut measured_sum, mut lost_frames) = (0usize, 0usize, 0usize);
+    let mut task_sums = [0.0f64; 4];
+    let started = std::time::Instant::now();
+    let counts = replay_dataset(source, &mut slam, |e: &LocalEstimate| {
+        rows.push(trajectory_row(e));
+        let t = &e.times;
+        let _ = writeln!(
+            timing,
+            "{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{}",
+            e.frame,
+            e.t_s,
+            t.total_ms,
+            t.selection_ms,
+            t.measurement_ms,
+            t.update_ms,
+            t.initialisation_ms,
+            e.landmarks.len(),
+            e.visible,
+            e.measured,
+            e.initialised,
+            u8::from(e.lost)
+        );
+        totals_ms.push(t.total_ms);
+        for (s, v) in task_sums.iter_mut().zip([
+            t.selection_ms,
+            t.measurement_ms,
+            t.update_ms,
+            t.initialisation_ms,
+        ]) {
+            *s += v;
+        }
+        landmarks_sum += e.landmarks.len();
+        measured_sum += e.measured;
+        lost_frames += usize::from(e.lost);
+        if args.progress && e.frame % 300 == 0 {
+            eprint!("\rreplay: frame {} ", e.frame);
+        }
+    })?;
+    if args.progress {
+        eprintln!();
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    write_trajectory_csv(&out_dir.join("trajectory.csv"), &rows)?;
+    if args.timing {
+        let p = out_dir.join("timing.csv");
+        std::fs::write(&p, &timing).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    let n = counts.frames.max(1) as f64;
+    let mut sorted = totals_ms.clone();
+    sorted.sort_by(f64::total_cmp);
+    let pick = |q: f64| {
+        (!sorted.is_empty()).then(|| {
+            let k = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+            sorted[k - 1]
+        })
+    };
+    let json = serde_json::json!({
+        "frames": counts.frames,
+        "bad_frames": counts.bad_frames,
+        "median_frame_ms": pick(0.5),
+        "p99_frame_ms": pick(0.99),
+        "mean_selection_ms": task_sums[0] / n,
+        "mean_measurement_ms": task_sums[1] / n,
+        "mean_update_ms": task_sums[2] / n,
+        "mean_initialisation_ms": task_sums[3] / n,
+        "landmarks_mean": landmarks_sum as f64 / n,
+        "measured_mean": measured_sum as f64 / n,
+        "lost_frames": lost_frames,
+        "wall_s": wall_s,
+        "out": out_dir.display().to_string(),
+    });
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    writeln!(
+        out,
+        "replay: {} frames in {:.1} s, median {:.3} ms/frame, {:.1} landmarks ({:.1} measured), {} lost",
+        counts.frames,
+        wall_s,
+        pick(0.5).unwrap_or(f64::NAN),
+        landmarks_sum as f64 / n,
+        measured_sum as f64 / n,
+        lost_frames
+    )?;
+    writeln!(out, "{json}")?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cfg` with `key=value` pairs (TOML values) applied; unknown keys and bad values are errors
+/// that name the key.
+fn with_overrides(cfg: &LowLevelConfig, pairs: &[String]) -> anyhow::Result<LowLevelConfig> {
+    let mut table = toml::Table::try_from(cfg).context("slam parameters")?;
+    for pair in pairs {
+        let Some((key, value)) = pair.split_once('=') else {
+            bail!("--slam {pair}: expected KEY=VALUE");
+        };
+        let key = key.trim();
+        let parsed: toml::Table = toml::from_str(&format!("v = {}", value.trim()))
+            .with_context(|| format!("--slam {key}: `{}` is not a TOML value", value.trim()))?;
+        if !table.contains_key(key) {
+            let keys: Vec<&str> = table.keys().map(String::as_str).collect();
+            bail!("--slam {key}: unknown key; known: {}", keys.join(", "));
+        }
+        table.insert(key.to_string(), parsed["v"].clone());
+    }
+    table
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow::anyhow!("--slam: {}", e.message()))
+}
+
+/// A vision-only row: ground-plane `(x, z)` of the left camera, σ from the planar covariance.
+fn trajectory_row(e: &LocalEstimate) -> TrajectoryRow {
+    let p = e.submap_from_vehicle.translation.vector;
+    let c = &e.pose_covariance_planar;
+    TrajectoryRow {
+        t_s: e.t_s,
+        lat_deg: f64::NAN,
+        lon_deg: f64::NAN,
+        east_m: p.x,
+        north_m: p.z,
+        sigma_e_m: c[(0, 0)].max(0.0).sqrt(),
+        sigma_n_m: c[(1, 1)].max(0.0).sqrt(),
+        source: Source::Vision,
+    }
+}
+
+/// `--gps`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum GpsMode {
+    On,
+    Off,
+}

@@ -1,0 +1,212 @@
+//! Parameters of the low level (thesis ch. 4), with the thesis's values as defaults unless a
+//! comment says why not.
+
+use serde::Deserialize;
+
+/// How a matched landmark enters the update.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum MeasurementModel {
+    /// The thesis: the point triangulated from `(uL, vL, uR, vR)` with `R = J·σ²·Jᵀ`
+    /// (eq. 4.96-4.108), compared with `h = Rᵀ(Y − X)`.
+    Point,
+    /// Thesis future work (c): the four pixel coordinates themselves, `R = σ²·I₄`.
+    Pixels,
+}
+
+/// How a stored patch is brought into the current view before correlation (thesis §4.8.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum PatchWarp {
+    /// The patch as captured.
+    None,
+    /// The thesis: every pixel reprojected from a fronto-parallel plane, holes filled.
+    FrontoParallel,
+    /// Thesis future work (b): the plane's local affine map, bilinear resampling.
+    Affine,
+}
+
+/// Where a tracked landmark's right-image match comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum StereoMatch {
+    /// The thesis: the right patch stored at initialisation, searched in the right image.
+    Stored,
+    /// The left image's current patch at the left match, searched in the right image: the
+    /// disparity comes from two images taken at the same instant from nearly the same
+    /// viewpoint, so it carries no bias from the stored patch's ageing appearance.
+    Fresh,
+}
+
+/// Low-level SLAM parameters.
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LowLevelConfig {
+    /// Patch side, pixels (odd; the thesis used about 10).
+    pub patch_size: u32,
+    /// Landmarks kept in the map at most (thesis: ~60 per sub-map).
+    pub max_landmarks: usize,
+    /// Initialise while fewer landmarks than this are visible. The thesis kept 5; on the
+    /// first 2000 frames of `city-loop` (vision only) 5 drifts 3.6 %, 30 drifts 2.5 %.
+    pub min_visible: usize,
+    /// Initialise while fewer landmarks than this were measured (thesis: 4).
+    pub min_measured: usize,
+    /// Random windows tried per frame (thesis: 10).
+    pub init_tries_per_frame: usize,
+    /// Landmarks initialised per frame at most.
+    pub init_per_frame: usize,
+    /// Search window for a new landmark, `[width, height]` pixels at 320x240 (thesis: 50x100),
+    /// scaled by the smaller of the width and height ratios.
+    pub init_window_px: [u32; 2],
+    /// Smallest accepted `λ_min` of the structure matrix (eq. 4.64), per pixel of the patch,
+    /// grey levels².
+    pub min_eigenvalue: f32,
+    /// Depth range of new landmarks, metres: sets the epipolar segment searched (thesis: from 3 m).
+    pub init_depth_m: [f64; 2],
+    /// Half-width of the band around the epipolar curve, pixels.
+    pub epipolar_band_px: i32,
+    /// Largest normalised SSD accepted as a match (eq. 4.57; 0 = identical, 4 = inverted).
+    pub max_nssd: f32,
+    /// A new landmark's stereo match must score below this fraction of the best score more
+    /// than 2 px away on the epipolar curve (beyond the thesis: repeated facade texture
+    /// otherwise gives landmarks whose left and right patches are different points).
+    pub stereo_uniqueness: f32,
+    /// Largest change of viewing angle since initialisation, degrees (eq. 4.27; thesis 45).
+    pub max_view_change_deg: f64,
+    /// Accepted `|h|/|h_init|` (eq. 4.28; thesis [5/7, 7/5]).
+    pub distance_ratio: [f64; 2],
+    /// Delete a landmark whose measurements failed in more than this fraction of attempts
+    /// (thesis: one half), once it has been attempted `min_attempts` times.
+    pub max_fail_ratio: f64,
+    pub min_attempts: u32,
+    /// Search ellipses: Mahalanobis radius (thesis: 3σ).
+    pub search_sigma: f64,
+    /// A search region larger than this (pixels² at 320x240, scaled with the image width², per
+    /// image) is not searched: the landmark is too uncertain to match reliably.
+    pub max_search_area_px: f64,
+    /// Pixel noise of a match, pixels (thesis: 1; the rendered images match to ~0.2 px, and
+    /// 0.5 halves the drift of 1 on `city-loop` while keeping the gates wide enough).
+    pub pixel_sigma: f64,
+    /// Forward acceleration impulse σ, m/s² (planar model, eq. 4.10-4.19).
+    pub sigma_accel_mps2: f64,
+    /// Yaw acceleration impulse σ, rad/s².
+    pub sigma_yaw_accel_radps2: f64,
+    /// Initial forward speed, m/s (the thesis starts with a small non-zero velocity).
+    pub initial_speed_mps: f64,
+    /// Frames with fewer than `min_measured` measured landmarks before tracking counts as lost.
+    pub lost_after_frames: u32,
+    pub measurement: MeasurementModel,
+    pub warp: PatchWarp,
+    pub stereo: StereoMatch,
+    /// σ of the no-side-slip pseudo-measurement on the vehicle-frame lateral velocity, m/s
+    /// (beyond the thesis, see `slam::constraint`); 0 turns it off.
+    pub side_slip_sigma_mps: f64,
+    /// Rotate the velocity with the heading in the prediction (beyond the thesis, see
+    /// `slam::motion`): the velocity keeps its direction in the vehicle frame through a turn.
+    pub velocity_turns_with_heading: bool,
+    /// Seed of the random initialisation windows.
+    pub seed: u64,
+}
+
+impl Default for LowLevelConfig {
+    fn default() -> Self {
+        Self {
+            patch_size: 11,
+            max_landmarks: 60,
+            min_visible: 30,
+            min_measured: 4,
+            init_tries_per_frame: 10,
+            init_per_frame: 10,
+            init_window_px: [50, 100],
+            min_eigenvalue: 40.0,
+            init_depth_m: [3.0, 60.0],
+            epipolar_band_px: 1,
+            max_nssd: 0.5,
+            stereo_uniqueness: 0.6,
+            max_view_change_deg: 45.0,
+            distance_ratio: [5.0 / 7.0, 7.0 / 5.0],
+            max_fail_ratio: 0.5,
+            min_attempts: 4,
+            search_sigma: 3.0,
+            max_search_area_px: 4000.0,
+            pixel_sigma: 0.5,
+            sigma_accel_mps2: 2.0,
+            sigma_yaw_accel_radps2: 1.0,
+            initial_speed_mps: 0.0,
+            lost_after_frames: 5,
+            measurement: MeasurementModel::Point,
+            warp: PatchWarp::FrontoParallel,
+            stereo: StereoMatch::Fresh,
+            side_slip_sigma_mps: 0.05,
+            velocity_turns_with_heading: true,
+            seed: 1,
+        }
+    }
+}
+
+/// A parameter outside what the low level accepts.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("slam.{key} = {value}: allowed: {allowed}")]
+pub struct ConfigError {
+    pub key: &'static str,
+    pub value: String,
+    pub allowed: &'static str,
+}
+
+impl LowLevelConfig {
+    /// Checks every parameter; the error names the key and what is allowed.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |key, value: String, allowed| {
+            Err(ConfigError {
+                key,
+                value,
+                allowed,
+            })
+        };
+        if self.patch_size % 2 == 0 || !(5..=31).contains(&self.patch_size) {
+            return bad("patch_size", self.patch_size.to_string(), "odd, 5-31");
+        }
+        if !(4..=400).contains(&self.max_landmarks) {
+            return bad("max_landmarks", self.max_landmarks.to_string(), "4-400");
+        }
+        if self.min_visible > self.max_landmarks || self.min_measured > self.min_visible.max(1) {
+            return bad(
+                "min_visible",
+                format!("{} (min_measured {})", self.min_visible, self.min_measured),
+                "min_measured <= min_visible <= max_landmarks",
+            );
+        }
+        let [z0, z1] = self.init_depth_m;
+        if !(z0 > 0.1 && z1 > z0 && z1.is_finite()) {
+            return bad("init_depth_m", format!("{z0}, {z1}"), "0.1 < near < far");
+        }
+        let [r0, r1] = self.distance_ratio;
+        if !(r0 > 0.0 && r0 < 1.0 && r1 > 1.0 && r1.is_finite()) {
+            return bad(
+                "distance_ratio",
+                format!("{r0}, {r1}"),
+                "0 < low < 1 < high",
+            );
+        }
+        if !(self.max_nssd > 0.0 && self.max_nssd <= 4.0) {
+            return bad("max_nssd", self.max_nssd.to_string(), "0 < x <= 4");
+        }
+        let positive = [
+            ("pixel_sigma", self.pixel_sigma),
+            ("search_sigma", self.search_sigma),
+            ("sigma_accel_mps2", self.sigma_accel_mps2),
+            ("sigma_yaw_accel_radps2", self.sigma_yaw_accel_radps2),
+            ("max_search_area_px", self.max_search_area_px),
+            ("max_view_change_deg", self.max_view_change_deg),
+        ];
+        for (key, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return bad(key, v.to_string(), "a positive number");
+            }
+        }
+        if !(0.0..=1.0).contains(&self.max_fail_ratio) {
+            return bad("max_fail_ratio", self.max_fail_ratio.to_string(), "0-1");
+        }
+        Ok(())
+    }
+}

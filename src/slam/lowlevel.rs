@@ -1,0 +1,391 @@
+//! The low level (thesis ch. 4): one stereo EKF sub-map, stepped once per frame.
+//!
+//! Per frame ([`LowLevel::step`]): prediction (eq. 4.17-4.19); selection of the landmarks to
+//! measure (in both images inside the patch margin and above the dashboard, viewing-angle
+//! change ≤ 45° (4.27), distance ratio in [5/7, 7/5] (4.28)); measurement by normalised-SSD
+//! correlation inside the 3σ search ellipses of both images (4.44-4.57) of the stored patch
+//! brought into the current view (§4.8.4); the stacked update (4.58-4.63); deletion of
+//! landmarks that failed in more than half of their attempts; initialisation of new landmarks
+//! in random windows while too few are visible or measured (§4.9).
+//!
+//! The map is bounded at `max_landmarks`: when it is full, landmarks not visible now are
+//! dropped (oldest first) to make room. Sub-map hand-over (chaining bounded sub-maps) belongs to
+//! the high level; until then the single sub-map keeps its frame, the first camera's.
+
+use super::config::LowLevelConfig;
+use super::ekf::Ekf;
+pub use super::estimate::{FrameProblem, LandmarkStatus, LandmarkView, LocalEstimate, TaskTimes};
+use super::init::{find_new_landmark, InitParams};
+use super::motion::MotionNoise;
+use super::state::{yaw_rad, VehicleState, VEHICLE_DIM};
+use super::track::{measure_visible, select, Track, Visible};
+use crate::camera::StereoRig;
+use crate::sim::rng::SimRng;
+use crate::vision::GrayImage;
+use nalgebra::{SMatrix, Vector2, Vector3};
+use std::time::Instant;
+
+/// The low-level SLAM: one sub-map's EKF and the landmarks' patches.
+pub struct LowLevel {
+    rig: StereoRig,
+    cfg: LowLevelConfig,
+    noise: MotionNoise,
+    dashboard_rows: u32,
+    ekf: Ekf,
+    tracks: Vec<Track>,
+    t_prev_s: Option<f64>,
+    rng: SimRng,
+    frame: u64,
+    frames_short: u32,
+    ever_initialised: bool,
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl LowLevel {
+    /// A sub-map at the first camera pose with zero covariance, moving forward at
+    /// `cfg.initial_speed_mps`; `dashboard_rows` bottom rows are masked.
+    pub fn new(rig: StereoRig, cfg: LowLevelConfig, dashboard_rows: u32) -> Self {
+        let vehicle = VehicleState::at_origin(
+            Vector3::new(0.0, 0.0, cfg.initial_speed_mps),
+            Vector3::zeros(),
+        );
+        let noise = MotionNoise {
+            sigma_accel_mps2: cfg.sigma_accel_mps2,
+            sigma_yaw_accel_radps2: cfg.sigma_yaw_accel_radps2,
+        };
+        let mut ekf = Ekf::new(vehicle, SMatrix::<f64, VEHICLE_DIM, VEHICLE_DIM>::zeros());
+        ekf.set_velocity_turns_with_heading(cfg.velocity_turns_with_heading);
+        Self {
+            rig,
+            noise,
+            dashboard_rows,
+            ekf,
+            tracks: Vec::new(),
+            t_prev_s: None,
+            rng: SimRng::new(cfg.seed, 0x51a4),
+            frame: 0,
+            frames_short: 0,
+            ever_initialised: false,
+            cfg,
+        }
+    }
+
+    pub fn config(&self) -> &LowLevelConfig {
+        &self.cfg
+    }
+
+    pub fn rig(&self) -> &StereoRig {
+        &self.rig
+    }
+
+    /// The filter (for diagnostics and the high level).
+    pub fn ekf(&self) -> &Ekf {
+        &self.ekf
+    }
+
+    /// One stereo frame at dataset time `t_s`.
+    pub fn step(&mut self, left: &GrayImage, right: &GrayImage, t_s: f64) -> LocalEstimate {
+        let start = Instant::now();
+        let mut times = TaskTimes::default();
+        let frame = self.frame;
+        self.frame += 1;
+        let dt_s = self.t_prev_s.map_or(0.0, |t0| t_s - t0);
+        let problem = if !self.sizes_match(left, right) {
+            Some(FrameProblem::SizeMismatch)
+        } else if self.t_prev_s.is_some()
+            && dt_s.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
+            Some(FrameProblem::TimeNotAdvancing)
+        } else {
+            None
+        };
+        if problem != Some(FrameProblem::TimeNotAdvancing) {
+            self.t_prev_s = Some(t_s);
+            // A non-finite or negative step was excluded above; predict cannot fail then.
+            if dt_s > 0.0 && self.ekf.predict(dt_s, &self.noise).is_err() {
+                unreachable_predict();
+            }
+        }
+        let mut statuses = vec![LandmarkStatus::NotVisible; self.tracks.len()];
+        let mut matched: Vec<Option<Vector2<f64>>> = vec![None; self.tracks.len()];
+        let mut visible: Vec<Visible> = Vec::new();
+        let mut measured = 0;
+        let mut initialised = 0;
+        if problem.is_none() {
+            let t = Instant::now();
+            visible = select(
+                &self.rig,
+                &self.cfg,
+                self.dashboard_rows,
+                &self.ekf,
+                &self.tracks,
+            );
+            times.selection_ms = ms_since(t);
+
+            let t = Instant::now();
+            let outcome = measure_visible(
+                &self.rig,
+                &self.cfg,
+                &self.ekf,
+                &self.tracks,
+                &visible,
+                left,
+                right,
+            );
+            times.measurement_ms = ms_since(t);
+
+            let t = Instant::now();
+            let applied = outcome.apply(&mut self.ekf, self.cfg.measurement);
+            if self.cfg.side_slip_sigma_mps > 0.0 {
+                // Cannot fail for a finite state; an error leaves the filter unchanged.
+                let _ = self.ekf.update_no_side_slip(self.cfg.side_slip_sigma_mps);
+            }
+            times.update_ms = ms_since(t);
+            for (k, v) in visible.iter().enumerate() {
+                let ok = applied && outcome.matched[k].is_some();
+                statuses[v.track] = if ok {
+                    LandmarkStatus::Measured
+                } else {
+                    LandmarkStatus::Failed
+                };
+                matched[v.track] = outcome.matched[k];
+                self.tracks[v.track].record(ok);
+                measured += usize::from(ok);
+            }
+
+            let t = Instant::now();
+            let (removed, keep) = self.prune(&statuses);
+            statuses = keep.iter().map(|&i| statuses[i]).collect();
+            matched = keep.iter().map(|&i| matched[i]).collect();
+            let _ = removed;
+            let n_visible = statuses
+                .iter()
+                .filter(|s| **s != LandmarkStatus::NotVisible)
+                .count();
+            if n_visible < self.cfg.min_visible || measured < self.cfg.min_measured {
+                let occupied: Vec<Vector2<f64>> = matched.iter().flatten().copied().collect();
+                let new = self.initialise(left, right, &occupied, n_visible, measured);
+                initialised = new;
+                statuses.extend(std::iter::repeat_n(LandmarkStatus::Measured, new));
+                let added = &self.tracks[self.tracks.len() - new..];
+                matched.extend(added.iter().map(|tr| Some(tr.px_capture_left)));
+            }
+            times.initialisation_ms = ms_since(t);
+        }
+        if problem.is_some() || measured < self.cfg.min_measured.clamp(1, 3) {
+            self.frames_short = self.frames_short.saturating_add(1);
+        } else {
+            self.frames_short = 0;
+        }
+        let lost = problem.is_some()
+            || (self.ever_initialised && self.frames_short >= self.cfg.lost_after_frames);
+        times.total_ms = ms_since(start);
+        self.estimate(
+            t_s,
+            frame,
+            &statuses,
+            &matched,
+            &visible,
+            measured,
+            initialised,
+            lost,
+            problem,
+            times,
+        )
+    }
+
+    fn sizes_match(&self, left: &GrayImage, right: &GrayImage) -> bool {
+        (left.width, left.height) == (self.rig.left.width, self.rig.left.height)
+            && (right.width, right.height) == (self.rig.right.width, self.rig.right.height)
+            && !left.data.is_empty()
+    }
+
+    /// Deletes landmarks that failed too often (§4.8) and, when the map is full, not-visible
+    /// ones (oldest first) so `init_per_frame` new ones fit. Returns the count removed and the
+    /// old indices of the tracks kept, in order.
+    fn prune(&mut self, statuses: &[LandmarkStatus]) -> (usize, Vec<usize>) {
+        let cfg = &self.cfg;
+        let mut drop: Vec<bool> = self
+            .tracks
+            .iter()
+            .map(|t| t.failed_too_often(cfg.min_attempts, cfg.max_fail_ratio))
+            .collect();
+        let kept = drop.iter().filter(|d| !**d).count();
+        let room = cfg
+            .max_landmarks
+            .saturating_sub(cfg.init_per_frame.min(cfg.max_landmarks / 4));
+        let mut excess = kept.saturating_sub(room);
+        for (i, s) in statuses.iter().enumerate() {
+            if excess == 0 {
+                break;
+            }
+            if !drop[i] && *s == LandmarkStatus::NotVisible {
+                drop[i] = true;
+                excess -= 1;
+            }
+        }
+        let mut keep = Vec::with_capacity(self.tracks.len());
+        let mut removed = 0;
+        let tracks = std::mem::take(&mut self.tracks);
+        for (i, (t, d)) in tracks.into_iter().zip(drop).enumerate() {
+            if d {
+                self.ekf.remove_landmark(t.id);
+                removed += 1;
+            } else {
+                keep.push(i);
+                self.tracks.push(t);
+            }
+        }
+        (removed, keep)
+    }
+
+    /// Up to `init_tries_per_frame` random windows; stops when enough landmarks are visible
+    /// and measured or `init_per_frame` were added. Returns how many were added.
+    fn initialise(
+        &mut self,
+        left: &GrayImage,
+        right: &GrayImage,
+        occupied: &[Vector2<f64>],
+        mut visible: usize,
+        mut measured: usize,
+    ) -> usize {
+        let cfg = &self.cfg;
+        let (w, h) = (left.width, left.height);
+        // Windows are given at 320x240; other sizes scale by the smaller ratio, so a wide
+        // image (KITTI's 1226x370) does not get windows taller than itself.
+        let scale = (f64::from(w) / 320.0).min(f64::from(h) / 240.0);
+        let win_w = ((f64::from(cfg.init_window_px[0]) * scale) as u32).max(cfg.patch_size);
+        let win_h = ((f64::from(cfg.init_window_px[1]) * scale) as u32).max(cfg.patch_size);
+        let margin = cfg.patch_size / 2 + 2;
+        let bottom = h.saturating_sub(self.dashboard_rows).saturating_sub(margin);
+        if bottom <= margin + 1 || w <= 2 * margin + 1 {
+            return 0;
+        }
+        let (x_max, y_max) = (w - margin, bottom);
+        let params = InitParams {
+            patch_size: cfg.patch_size,
+            min_eigenvalue_sum: cfg.min_eigenvalue * (cfg.patch_size * cfg.patch_size) as f32,
+            depth_m: cfg.init_depth_m,
+            band_px: cfg.epipolar_band_px,
+            max_nssd: cfg.max_nssd,
+            max_reprojection_px: 1.5 * cfg.pixel_sigma,
+            uniqueness: cfg.stereo_uniqueness,
+        };
+        let mut added = 0;
+        let mut taken: Vec<Vector2<f64>> = occupied.to_vec();
+        for _ in 0..cfg.init_tries_per_frame {
+            if (visible >= cfg.min_visible && measured >= cfg.min_measured)
+                || added >= cfg.init_per_frame
+                || self.tracks.len() >= cfg.max_landmarks
+            {
+                break;
+            }
+            let span_x = (x_max - margin).saturating_sub(win_w).max(1);
+            let span_y = (y_max - margin).saturating_sub(win_h).max(1);
+            let x0 = margin + (self.rng.uniform() * f64::from(span_x)) as u32;
+            let y0 = margin + (self.rng.uniform() * f64::from(span_y)) as u32;
+            let window = [x0, y0, (x0 + win_w).min(x_max), (y0 + win_h).min(y_max)];
+            let holds = |p: &Vector2<f64>| {
+                p.x >= f64::from(window[0])
+                    && p.x < f64::from(window[2])
+                    && p.y >= f64::from(window[1])
+                    && p.y < f64::from(window[3])
+            };
+            if taken.iter().any(holds) {
+                continue;
+            }
+            let Ok(new) = find_new_landmark(&self.rig, left, right, window, &params) else {
+                continue;
+            };
+            let r = new.triangulated.covariance(cfg.pixel_sigma);
+            let known = !self.ever_initialised;
+            let Ok(id) = self.ekf.add_landmark(&new.triangulated.p_left, &r, known) else {
+                continue;
+            };
+            self.ever_initialised = true;
+            taken.push(new.px_left);
+            self.tracks.push(Track::new(
+                id,
+                &self.ekf.vehicle(),
+                new,
+                left,
+                right,
+                &self.rig,
+                cfg.patch_size,
+            ));
+            added += 1;
+            visible += 1;
+            measured += 1;
+        }
+        added
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn estimate(
+        &self,
+        t_s: f64,
+        frame: u64,
+        statuses: &[LandmarkStatus],
+        matched: &[Option<Vector2<f64>>],
+        _visible: &[Visible],
+        measured: usize,
+        initialised: usize,
+        lost: bool,
+        frame_problem: Option<FrameProblem>,
+        times: TaskTimes,
+    ) -> LocalEstimate {
+        let vehicle = self.ekf.vehicle();
+        let landmarks: Vec<LandmarkView> = self
+            .tracks
+            .iter()
+            .zip(statuses.iter().zip(matched))
+            .filter_map(|(t, (s, m))| {
+                let p = self.ekf.landmark(t.id)?;
+                let h = super::measurement::landmark_in_vehicle(&vehicle, &p);
+                let px_left = self
+                    .rig
+                    .left
+                    .project(&h)
+                    .filter(|px| h.z > 0.0 && self.rig.left.contains(*px, 0.0));
+                Some(LandmarkView {
+                    id: t.id,
+                    p_submap_m: p,
+                    status: *s,
+                    px_left,
+                    matched_left: *m,
+                })
+            })
+            .collect();
+        let visible = statuses
+            .iter()
+            .filter(|s| **s != LandmarkStatus::NotVisible)
+            .count();
+        LocalEstimate {
+            t_s,
+            frame,
+            submap_from_vehicle: vehicle.submap_from_vehicle(),
+            pose_covariance_planar: self.ekf.vehicle_pose_covariance_planar(),
+            yaw_rad: yaw_rad(&vehicle.q_submap_from_vehicle),
+            speed_mps: vehicle.v_submap_mps.norm(),
+            landmarks,
+            visible,
+            measured,
+            initialised,
+            lost,
+            frame_problem,
+            times,
+        }
+    }
+}
+
+#[cold]
+fn unreachable_predict() {
+    debug_assert!(false, "predict rejected a positive finite time step");
+}
+
+#[cfg(test)]
+#[path = "lowlevel_tests.rs"]
+mod tests;

@@ -1,0 +1,44 @@
+//! Low-level SLAM (thesis chapter 4): the EKF of one bounded sub-map. Pure: no I/O, no threads.
+//!
+//! # Layout
+//! - [`state`]: the vehicle state `Xv` (eq. 4.1-4.2), state offsets, quaternion algebra and its
+//!   Jacobians.
+//! - [`motion`]: planar constant-velocity motion model and process noise (eq. 4.9-4.19).
+//! - [`measurement`]: `h = R(q)ᵀ·(Y − X)` and its stereo projection, with Jacobians
+//!   (eq. 4.29-4.43, 4.88-4.93).
+//! - [`ekf`]: the filter: prediction, stacked update (eq. 4.58-4.63), landmark initialisation
+//!   and removal (eq. 4.85-4.110); `constraint`: the no-side-slip pseudo-measurement.
+//! - [`config`]: the low level's parameters (thesis values unless stated).
+//! - [`init`]: a new landmark: Shi-Tomasi feature in a window, unique epipolar match,
+//!   triangulation (§4.9).
+//! - [`lowlevel`]: [`LowLevel::step`], one frame: predict, select, measure, update, prune,
+//!   initialise; `track` holds the per-landmark patches, selection and matching.
+
+pub mod ekf;
+mod ekf_update;
+pub mod measurement;
+pub mod motion;
+pub mod state;
+
+pub use ekf::{Ekf, EkfError};
+pub use ekf_update::{PixelMeasurement, PointMeasurement, UpdateReport};
+pub use motion::MotionNoise;
+pub use state::{LandmarkId, VehicleState};
+
+#[cfg(test)]
+#[path = "nees_tests.rs"]
+mod nees_tests;
+#[cfg(test)]
+pub(crate) mod testutil;
+
+pub mod config;
+mod constraint;
+pub mod estimate;
+pub mod init;
+pub mod lowlevel;
+mod track;
+
+pub use config::{ConfigError, LowLevelConfig, MeasurementModel, PatchWarp, StereoMatch};
+pub use lowlevel::{
+    FrameProblem, LandmarkStatus, LandmarkView, LocalEstimate, LowLevel, TaskTimes,
+};

@@ -1,0 +1,210 @@
+//! The low-level SLAM on rendered drives (`navgate sim` writes them): it tracks, and bad frames
+//! (all black, all white, frozen, wrong size) flag it lost without corrupting the filter, and it
+//! recovers when texture returns.
+
+use navgate::sensors::dataset::{FrameSource, GroundTruth, OursSource, StereoFrame};
+use navgate::slam::{LocalEstimate, LowLevel, LowLevelConfig};
+use navgate::vision::GrayImage;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A rendered dataset of `seconds` of `scenario` (written once per test binary run).
+fn dataset(scenario: &str, seconds: &str) -> PathBuf {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("slam-{scenario}-{seconds}"));
+    if !out.join("dataset.toml").is_file() {
+        let run = Command::new(env!("CARGO_BIN_EXE_navgate"))
+            .args(["sim", "--scenario", scenario, "--seconds", seconds, "--out"])
+            .arg(&out)
+            .output()
+            .expect("runs navgate sim");
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+    }
+    out
+}
+
+fn load(dir: &Path) -> (OursSource, Vec<StereoFrame>, GroundTruth) {
+    let mut src = OursSource::open(dir).expect("dataset");
+    let gt = src.ground_truth().expect("ground truth").clone();
+    let mut frames = Vec::new();
+    while let Some(f) = src.next_frame() {
+        frames.push(f.expect("frame"));
+    }
+    (src, frames, gt)
+}
+
+/// The estimate's ground-plane position `(x, z)` in the first camera frame, moved into the
+/// ground truth's ENU frame with the first true pose (yaw from east, counter-clockwise).
+fn enu(gt: &GroundTruth, e: &LocalEstimate) -> [f64; 2] {
+    let p0 = gt.poses()[0];
+    let (s, c) = p0.yaw_rad.sin_cos();
+    let t = e.submap_from_vehicle.translation.vector;
+    [
+        p0.east_m + t.z * c + t.x * s,
+        p0.north_m + t.z * s - t.x * c,
+    ]
+}
+
+fn assert_sane(e: &LocalEstimate, slam: &LowLevel) {
+    let x = slam.ekf().state_vector();
+    assert!(
+        x.iter().all(|v| v.is_finite()),
+        "frame {}: NaN in the state",
+        e.frame
+    );
+    let p = slam.ekf().covariance();
+    assert!(
+        p.iter().all(|v| v.is_finite()),
+        "frame {}: NaN in P",
+        e.frame
+    );
+    let eig = p.clone().symmetric_eigen().eigenvalues;
+    let scale = eig.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    assert!(
+        eig.iter().all(|v| *v >= -1e-9 * scale),
+        "frame {}: P not PSD (min eigenvalue {})",
+        e.frame,
+        eig.min()
+    );
+}
+
+#[test]
+fn tracks_a_rendered_street_drive() {
+    let dir = dataset("city-loop", "12");
+    let (src, frames, gt) = load(&dir);
+    let mut slam = LowLevel::new(*src.rig(), LowLevelConfig::default(), src.dashboard_rows());
+    let mut last = None;
+    let mut measured = 0usize;
+    for f in &frames {
+        let e = slam.step(&f.left, &f.right, f.t.as_secs_f64());
+        assert_sane(&e, &slam);
+        assert!(!e.lost || e.frame < 5, "lost at frame {}", e.frame);
+        measured += e.measured;
+        last = Some(e);
+    }
+    let last = last.expect("frames");
+    let end = gt.poses().last().expect("truth");
+    assert!((end.t_s - last.t_s).abs() < 1e-3, "same end time");
+    let truth = [end.east_m, end.north_m];
+    let est = enu(&gt, &last);
+    let err = (est[0] - truth[0]).hypot(est[1] - truth[1]);
+    let dist = gt.total_distance_m();
+    println!("estimate {est:?}, truth {truth:?}");
+    println!(
+        "12 s: {dist:.1} m driven, end error {err:.3} m ({:.2} %), {:.1} measured per frame",
+        100.0 * err / dist,
+        measured as f64 / frames.len() as f64
+    );
+    assert!(dist > 20.0, "the car moves: {dist} m");
+    // A regression guard, not the target: 5.1 % when written, nearly all of it a 5 % short
+    // scale while accelerating from rest (not the motion model's lag: σ_a = 2, 4 and 8 m/s²
+    // give the same). The accuracy target is measured on the whole loop with `navgate eval`.
+    assert!(err < 0.06 * dist + 0.3, "end error {err} m over {dist} m");
+}
+
+#[test]
+fn black_white_frozen_and_mismatched_frames_flag_lost_and_recover() {
+    let dir = dataset("city-loop", "12");
+    let (src, frames, _) = load(&dir);
+    let cfg = LowLevelConfig::default();
+    let lost_after = cfg.lost_after_frames as u64;
+    let mut slam = LowLevel::new(*src.rig(), cfg.clone(), src.dashboard_rows());
+    let (w, h) = (frames[0].left.width, frames[0].left.height);
+    let black = GrayImage::new(w, h, 0);
+    let white = GrayImage::new(w, h, 255);
+    let small = GrayImage::new(w / 2, h / 2, 128);
+    let mut lost_seen = [false; 3];
+    let mut recovered_at = None;
+    for (k, f) in frames.iter().enumerate() {
+        let t = f.t.as_secs_f64();
+        let k = k as u64;
+        let e = match k {
+            120..=139 => slam.step(&black, &black, t),
+            140..=159 => slam.step(&white, &white, t),
+            200 => slam.step(&small, &f.right, t),
+            _ => slam.step(&f.left, &f.right, t),
+        };
+        assert_sane(&e, &slam);
+        if (120 + lost_after..=139).contains(&k) {
+            assert!(e.lost, "frame {k}: black frames must flag lost");
+            lost_seen[0] = true;
+        }
+        if (140 + lost_after..=159).contains(&k) {
+            assert!(e.lost, "frame {k}: white frames must flag lost");
+            lost_seen[1] = true;
+        }
+        if k == 200 {
+            assert!(e.lost && e.frame_problem.is_some(), "size mismatch flagged");
+            lost_seen[2] = true;
+        }
+        if k > 160 && k < 200 && recovered_at.is_none() && !e.lost && e.measured >= cfg.min_measured
+        {
+            recovered_at = Some(k);
+        }
+        if k > 230 {
+            assert!(!e.lost, "frame {k}: tracking resumed after the bad frames");
+        }
+    }
+    assert_eq!(lost_seen, [true; 3]);
+    let back = recovered_at.expect("recovers after the white frames");
+    println!("recovered at frame {back} (texture back at 160)");
+    assert!(back <= 190, "recovery within a second: {back}");
+}
+
+#[test]
+fn frozen_frames_keep_the_filter_sane() {
+    let dir = dataset("city-loop", "12");
+    let (src, frames, _) = load(&dir);
+    let mut slam = LowLevel::new(*src.rig(), LowLevelConfig::default(), src.dashboard_rows());
+    for (k, f) in frames.iter().enumerate() {
+        let shown = if (150..180).contains(&k) {
+            &frames[149]
+        } else {
+            f
+        };
+        let e = slam.step(&shown.left, &shown.right, f.t.as_secs_f64());
+        assert_sane(&e, &slam);
+        if k > 240 {
+            assert!(!e.lost, "frame {k}: tracking after a frozen second");
+        }
+    }
+}
+
+#[test]
+fn tracks_all_51_frames_of_the_real_kitti_clip() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/kitti_odometry/seq06_frames000-050");
+    if !dir.is_dir() {
+        println!("SKIPPED: {} not present", dir.display());
+        return;
+    }
+    let mut src = navgate::sensors::dataset::open_dataset(&dir).expect("KITTI clip");
+    let rig = *src.rig();
+    let gt = src.ground_truth().expect("poses.txt").clone();
+    let mut slam = LowLevel::new(rig, LowLevelConfig::default(), src.dashboard_rows());
+    let mut last = None;
+    let mut frames = 0;
+    while let Some(f) = src.next_frame() {
+        let f = f.expect("frame");
+        let e = slam.step(&f.left, &f.right, f.t.as_secs_f64());
+        assert_sane(&e, &slam);
+        assert!(!e.lost, "frame {}: lost", e.frame);
+        frames += 1;
+        last = Some(e);
+    }
+    assert_eq!(frames, 51);
+    // KITTI ground truth is the camera's own frame: east = x, north = z, as our trajectory.
+    let last = last.expect("frames");
+    let end = gt.poses().last().expect("truth");
+    let t = last.submap_from_vehicle.translation.vector;
+    let err = (t.x - end.east_m).hypot(t.z - end.north_m);
+    let dist = gt.total_distance_m();
+    println!(
+        "KITTI 06 frames 0-50: {dist:.1} m, end error {err:.3} m ({:.2} %)",
+        100.0 * err / dist
+    );
+    assert!(err <= 0.02 * dist, "end error {err} m over {dist} m");
+}
