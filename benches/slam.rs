@@ -30,6 +30,7 @@ fn dataset(resolution: &str) -> PathBuf {
             .args(["--resolution", resolution, "--out"])
             .arg(&out)
             .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
             .status()
             .expect("runs navgate sim");
         assert!(status.success(), "navgate sim failed");
