@@ -14,7 +14,7 @@
 
 use super::ground_truth::{GroundTruth, GroundTruthPose};
 use super::text::{csv_fields, data_lines, parse_finite, read_text};
-use super::{load_pair, DatasetError, DatasetLayout, FrameSource, GpsLog, StereoFrame};
+use super::{load_frame, DatasetError, DatasetLayout, FrameSource, GpsLog, StereoFrame};
 use crate::camera::{euroc_rig_from_sensor_yaml, StereoRig};
 use crate::time::Timestamp;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -242,16 +242,13 @@ impl FrameSource for EurocSource {
         let (t_ns, f0, f1) = self.pairs.get(k)?;
         self.next += 1;
         let t = Timestamp::from_ns(t_ns - self.pairs[0].0);
-        Some(
-            load_pair(&self.rig, &self.cam0_dir.join(f0), &self.cam1_dir.join(f1)).map(
-                |(left, right)| StereoFrame {
-                    index: k as u64,
-                    t,
-                    left,
-                    right,
-                },
-            ),
-        )
+        Some(load_frame(
+            &self.rig,
+            k,
+            t,
+            &self.cam0_dir.join(f0),
+            &self.cam1_dir.join(f1),
+        ))
     }
 
     fn rig(&self) -> &StereoRig {

@@ -11,7 +11,7 @@
 use super::ground_truth::{GroundTruth, GroundTruthPose};
 use super::text::{data_lines, parse_row, parse_times, read_text};
 use super::GpsLog;
-use super::{load_pair, png_size, DatasetError, DatasetLayout, FrameSource, StereoFrame};
+use super::{load_frame, png_size, DatasetError, DatasetLayout, FrameSource, StereoFrame};
 use crate::camera::{kitti_rig_from_calib, StereoRig};
 use crate::time::Timestamp;
 use std::path::{Path, PathBuf};
@@ -126,19 +126,13 @@ impl FrameSource for KittiSource {
         let t_s = *self.times_s.get(k)?;
         self.next += 1;
         let name = image_name(k);
-        Some(
-            load_pair(
-                &self.rig,
-                &self.left_dir.join(&name),
-                &self.right_dir.join(&name),
-            )
-            .map(|(left, right)| StereoFrame {
-                index: k as u64,
-                t: Timestamp::from_secs_f64(t_s),
-                left,
-                right,
-            }),
-        )
+        Some(load_frame(
+            &self.rig,
+            k,
+            Timestamp::from_secs_f64(t_s),
+            &self.left_dir.join(&name),
+            &self.right_dir.join(&name),
+        ))
     }
 
     fn rig(&self) -> &StereoRig {

@@ -158,17 +158,25 @@ pub fn detect_layout(path: &Path) -> Result<DatasetLayout, DatasetError> {
     }
 }
 
-/// Reads a left/right PNG pair and checks both against the rig's image sizes.
-pub(crate) fn load_pair(
+/// Frame `index` at `t`: reads its left/right PNG pair and checks both against the rig's image
+/// sizes.
+pub(crate) fn load_frame(
     rig: &StereoRig,
+    index: usize,
+    t: Timestamp,
     left_path: &Path,
     right_path: &Path,
-) -> Result<(GrayImage, GrayImage), DatasetError> {
+) -> Result<StereoFrame, DatasetError> {
     let left = read_gray_png(left_path)?;
     check_size(left_path, &left, rig.left.width, rig.left.height)?;
     let right = read_gray_png(right_path)?;
     check_size(right_path, &right, rig.right.width, rig.right.height)?;
-    Ok((left, right))
+    Ok(StereoFrame {
+        index: index as u64,
+        t,
+        left,
+        right,
+    })
 }
 
 fn check_size(path: &Path, img: &GrayImage, width: u32, height: u32) -> Result<(), DatasetError> {

@@ -13,7 +13,7 @@
 
 use super::ground_truth::{read_groundtruth_csv, GroundTruth};
 use super::text::{parse_times, read_text};
-use super::{load_pair, DatasetError, DatasetLayout, FrameSource, GpsLog, StereoFrame};
+use super::{load_frame, DatasetError, DatasetLayout, FrameSource, GpsLog, StereoFrame};
 use crate::camera::{rig_from_toml, StereoRig};
 use crate::geo::Wgs84;
 use crate::time::Timestamp;
@@ -225,18 +225,13 @@ impl FrameSource for OursSource {
         let t_s = *self.times_s.get(k)?;
         self.next += 1;
         let name = format!("{k:06}.png");
-        let (left_path, right_path) = (
-            self.dir.join("left").join(&name),
-            self.dir.join("right").join(&name),
-        );
-        Some(
-            load_pair(&self.rig, &left_path, &right_path).map(|(left, right)| StereoFrame {
-                index: k as u64,
-                t: Timestamp::from_secs_f64(t_s),
-                left,
-                right,
-            }),
-        )
+        Some(load_frame(
+            &self.rig,
+            k,
+            Timestamp::from_secs_f64(t_s),
+            &self.dir.join("left").join(&name),
+            &self.dir.join("right").join(&name),
+        ))
     }
 
     fn rig(&self) -> &StereoRig {
