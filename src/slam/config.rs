@@ -104,6 +104,13 @@ pub struct LowLevelConfig {
     /// Rotate the velocity with the heading in the prediction (beyond the thesis, see
     /// `slam::motion`): the velocity keeps its direction in the vehicle frame through a turn.
     pub velocity_turns_with_heading: bool,
+    /// Treat the first landmark as exactly known (the thesis, §4.9). With `P = 0` at the start
+    /// the gauge is already fixed, so this only adds the first triangulation's error as a
+    /// certainty.
+    pub first_landmark_known: bool,
+    /// A triangulated point whose innovation `ηᵀ·S⁻¹·η` exceeds this is a mismatch, not a
+    /// measurement (χ²₃ at 99.9 % = 16.27).
+    pub point_gate_chi2: f64,
     /// Seed of the random initialisation windows.
     pub seed: u64,
 }
@@ -139,6 +146,8 @@ impl Default for LowLevelConfig {
             stereo: StereoMatch::Fresh,
             side_slip_sigma_mps: 0.05,
             velocity_turns_with_heading: true,
+            first_landmark_known: true,
+            point_gate_chi2: 16.27,
             seed: 1,
         }
     }

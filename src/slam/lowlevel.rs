@@ -301,7 +301,7 @@ impl LowLevel {
                 continue;
             };
             let r = new.triangulated.covariance(cfg.pixel_sigma);
-            let known = !self.ever_initialised;
+            let known = self.cfg.first_landmark_known && !self.ever_initialised;
             let Ok(id) = self.ekf.add_landmark(&new.triangulated.p_left, &r, known) else {
                 continue;
             };

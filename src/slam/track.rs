@@ -17,10 +17,6 @@ use nalgebra::{
     Isometry3, Matrix2, Matrix3, Matrix4, Matrix4x3, SMatrix, Vector2, Vector3, Vector4,
 };
 
-/// χ²₃ at 99.9 %: a triangulated point farther than this from its prediction (in the
-/// innovation's own metric) is a mismatch, not a measurement.
-const POINT_GATE_CHI2: f64 = 16.27;
-
 /// A landmark's capture data: patches as captured (never refreshed, §4.8.4), where and from
 /// where it was first seen, and its attempt counts.
 #[derive(Debug, Clone)]
@@ -274,7 +270,7 @@ pub fn measure_visible(
             let eta = tri.p_left - v.h;
             let s = hph + r;
             let gate = s.try_inverse().map(|si| eta.dot(&(si * eta)))?;
-            if gate.is_nan() || gate > POINT_GATE_CHI2 {
+            if gate.is_nan() || gate > cfg.point_gate_chi2 {
                 return None;
             }
             Some((found, tri.p_left, r))
