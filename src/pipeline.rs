@@ -227,12 +227,12 @@ pub struct ReplayCounts {
 
 /// Offline replay, as fast as the machine goes: a `navgate-frames` thread decodes the dataset's
 /// frames into a bounded queue (blocking: a replay drops nothing) and the calling thread runs
-/// `slam` on each, so PNG decoding never counts in the SLAM's frame time. `on_estimate` sees
+/// `slam` on each, so PNG decoding never counts in the SLAM's frame time. `on_estimate` sees (with the left image)
 /// every estimate in frame order.
 pub fn replay_dataset(
     mut source: Box<dyn FrameSource>,
     slam: &mut LowLevel,
-    mut on_estimate: impl FnMut(&LocalEstimate),
+    mut on_estimate: impl FnMut(&LocalEstimate, &crate::vision::GrayImage),
 ) -> Result<ReplayCounts, PipelineError> {
     let (tx, rx) = std::sync::mpsc::sync_channel(REPLAY_FRAME_QUEUE);
     let reader = std::thread::Builder::new()
@@ -251,7 +251,7 @@ pub fn replay_dataset(
             Ok(f) => {
                 let estimate = slam.step(&f.left, &f.right, f.t.as_secs_f64());
                 counts.frames += 1;
-                on_estimate(&estimate);
+                on_estimate(&estimate, &f.left);
             }
             Err(e) => {
                 counts.bad_frames += 1;

@@ -208,3 +208,67 @@ fn tracks_all_51_frames_of_the_real_kitti_clip() {
     );
     assert!(err <= 0.02 * dist, "end error {err} m over {dist} m");
 }
+
+#[test]
+fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
+    let dir = dataset("city-loop", "12");
+    let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slam-replay-cli");
+    let _ = std::fs::remove_dir_all(&run);
+    let out = Command::new(env!("CARGO_BIN_EXE_navgate"))
+        .arg("replay")
+        .arg(&dir)
+        .arg("--out")
+        .arg(&run)
+        .args(["--timing", "--overlay-every", "100"])
+        .output()
+        .expect("runs navgate replay");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let json: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("a line")).expect("JSON last line");
+    assert_eq!(json["frames"], 360);
+    for key in [
+        "median_frame_ms",
+        "p99_frame_ms",
+        "landmarks_mean",
+        "lost_frames",
+    ] {
+        assert!(json[key].is_number(), "{key}: {json}");
+    }
+    let traj = std::fs::read_to_string(run.join("trajectory.csv")).expect("trajectory.csv");
+    assert_eq!(
+        traj.lines().next(),
+        Some("t,lat,lon,east,north,sigma_e,sigma_n,source")
+    );
+    assert_eq!(traj.lines().count(), 361);
+    let timing = std::fs::read_to_string(run.join("timing.csv")).expect("timing.csv");
+    assert!(timing
+        .starts_with("frame,t,total_ms,selection_ms,measurement_ms,update_ms,initialisation_ms"));
+    assert_eq!(timing.lines().count(), 361);
+    let overlays = std::fs::read_dir(run.join("overlay"))
+        .expect("overlay/")
+        .count();
+    assert_eq!(overlays, 4, "frames 0, 100, 200, 300");
+    // A bad parameter names its key; `--gps on` is refused with a reason.
+    let bad = Command::new(env!("CARGO_BIN_EXE_navgate"))
+        .arg("replay")
+        .arg(&dir)
+        .args(["--slam", "patch_size=10", "--out"])
+        .arg(&run)
+        .output()
+        .expect("runs");
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("slam.patch_size = 10"));
+    let gps = Command::new(env!("CARGO_BIN_EXE_navgate"))
+        .arg("replay")
+        .arg(&dir)
+        .args(["--gps", "on"])
+        .output()
+        .expect("runs");
+    assert!(!gps.status.success());
+    assert!(String::from_utf8_lossy(&gps.stderr).contains("--gps on"));
+}

@@ -123,6 +123,10 @@ pub struct ReplayArgs {
     /// Print progress on stderr.
     #[arg(long)]
     pub progress: bool,
+    /// Write every N-th frame's debug overlay (red measured, blue failed, yellow not visible)
+    /// as RUNDIR/overlay/FRAME.png.
+    #[arg(long, value_name = "N")]
+    pub overlay_every: Option<u64>,
 }
 
 #[derive(Debug, clap::Args)]

@@ -9,8 +9,10 @@
 use super::ReplayArgs;
 use crate::eval::{write_trajectory_csv, Source, TrajectoryRow};
 use crate::pipeline::replay_dataset;
-use crate::sensors::dataset::open_dataset;
+use crate::sensors::dataset::{open_dataset, write_rgb_png};
+use crate::slam::overlay::overlay;
 use crate::slam::{LocalEstimate, LowLevel, LowLevelConfig};
+use crate::vision::GrayImage;
 use anyhow::{bail, Context};
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -60,7 +62,24 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     let (mut landmarks_sum, mut measured_sum, mut lost_frames) = (0usize, 0usize, 0usize);
     let mut task_sums = [0.0f64; 4];
     let started = std::time::Instant::now();
-    let counts = replay_dataset(source, &mut slam, |e: &LocalEstimate| {
+    let overlay_dir = out_dir.join("overlay");
+    if args.overlay_every.is_some() {
+        std::fs::create_dir_all(&overlay_dir)
+            .with_context(|| format!("cannot create {}", overlay_dir.display()))?;
+    }
+    let patch_size = slam.config().patch_size;
+    let mut overlay_error: Option<anyhow::Error> = None;
+    let counts = replay_dataset(source, &mut slam, |e: &LocalEstimate, left: &GrayImage| {
+        if args
+            .overlay_every
+            .is_some_and(|n| n > 0 && e.frame % n == 0)
+        {
+            let img = overlay(left, e, patch_size, dashboard_rows);
+            let p = overlay_dir.join(format!("{:06}.png", e.frame));
+            if let Err(err) = write_rgb_png(&p, img.width, img.height, &img.data) {
+                overlay_error.get_or_insert(err.into());
+            }
+        }
         rows.push(trajectory_row(e));
         let t = &e.times;
         let _ = writeln!(
@@ -97,6 +116,9 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     })?;
     if args.progress {
         eprintln!();
+    }
+    if let Some(e) = overlay_error {
+        return Err(e.context("writing the overlay images"));
     }
     let wall_s = started.elapsed().as_secs_f64();
     write_trajectory_csv(&out_dir.join("trajectory.csv"), &rows)?;

@@ -13,6 +13,7 @@
 //!   triangulation (§4.9).
 //! - [`lowlevel`]: [`LowLevel::step`], one frame: predict, select, measure, update, prune,
 //!   initialise; `track` holds the per-landmark patches, selection and matching.
+//! - [`overlay`]: the debug image, patches in the thesis's colours.
 
 pub mod ekf;
 mod ekf_update;
@@ -36,6 +37,7 @@ mod constraint;
 pub mod estimate;
 pub mod init;
 pub mod lowlevel;
+pub mod overlay;
 mod track;
 
 pub use config::{ConfigError, LowLevelConfig, MeasurementModel, PatchWarp, StereoMatch};

@@ -20,7 +20,7 @@ pub use gps_log::{GpsLog, TimedFix};
 pub use ground_truth::{GroundTruth, GroundTruthPose};
 pub use kitti::KittiSource;
 pub use ours::{DatasetInfo, OursSource};
-pub use png_io::{png_size, read_gray_png, write_gray_png};
+pub use png_io::{png_size, read_gray_png, write_gray_png, write_rgb_png};
 
 use crate::camera::StereoRig;
 use crate::time::Timestamp;

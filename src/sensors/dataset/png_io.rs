@@ -123,6 +123,28 @@ pub fn write_gray_png(path: &Path, img: &GrayImage) -> Result<(), DatasetError> 
     writer.finish().map_err(|e| png_err(path, e))
 }
 
+/// Writes 8-bit RGB `data` (`width·height·3` bytes) as a PNG.
+pub fn write_rgb_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    data: &[u8],
+) -> Result<(), DatasetError> {
+    let io_err = |cause| DatasetError::Io {
+        path: path.to_path_buf(),
+        cause,
+    };
+    let file = File::create(path).map_err(io_err)?;
+    let mut enc = png::Encoder::new(BufWriter::new(file), width, height);
+    enc.set_color(ColorType::Rgb);
+    enc.set_depth(BitDepth::Eight);
+    let mut writer = enc.write_header().map_err(|e| png_err(path, e))?;
+    writer
+        .write_image_data(data)
+        .map_err(|e| png_err(path, e))?;
+    writer.finish().map_err(|e| png_err(path, e))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
