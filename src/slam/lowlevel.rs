@@ -92,31 +92,32 @@ impl LowLevel {
         let mut times = TaskTimes::default();
         let frame = self.frame;
         self.frame += 1;
-        let dt_s = self.t_prev_s.map_or(0.0, |t0| t_s - t0);
-        let problem = if !self.sizes_match(left, right) {
-            Some(FrameProblem::SizeMismatch)
-        } else if self.t_prev_s.is_some()
-            && dt_s.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
-        {
+        let advancing = t_s.is_finite() && self.t_prev_s.is_none_or(|t0| t_s > t0);
+        let mut problem = if !advancing {
             Some(FrameProblem::TimeNotAdvancing)
+        } else if !self.sizes_match(left, right) {
+            Some(FrameProblem::SizeMismatch)
         } else {
             None
         };
-        if problem != Some(FrameProblem::TimeNotAdvancing) {
-            self.t_prev_s = Some(t_s);
-            // A non-finite or negative step was excluded above; predict cannot fail then.
-            if dt_s > 0.0 && self.ekf.predict(dt_s, &self.noise).is_err() {
-                unreachable_predict();
+        if advancing {
+            // Predict even through an unusable image: time goes on.
+            let predicted = self
+                .t_prev_s
+                .is_none_or(|t0| self.ekf.predict(t_s - t0, &self.noise).is_ok());
+            if predicted {
+                self.t_prev_s = Some(t_s);
+            } else {
+                problem = Some(FrameProblem::TimeNotAdvancing);
             }
         }
         let mut statuses = vec![LandmarkStatus::NotVisible; self.tracks.len()];
         let mut matched: Vec<Option<Vector2<f64>>> = vec![None; self.tracks.len()];
-        let mut visible: Vec<Visible> = Vec::new();
         let mut measured = 0;
         let mut initialised = 0;
         if problem.is_none() {
             let t = Instant::now();
-            visible = select(
+            let visible: Vec<Visible> = select(
                 &self.rig,
                 &self.cfg,
                 self.dashboard_rows,
@@ -157,10 +158,9 @@ impl LowLevel {
             }
 
             let t = Instant::now();
-            let (removed, keep) = self.prune(&statuses);
+            let keep = self.prune(&statuses);
             statuses = keep.iter().map(|&i| statuses[i]).collect();
             matched = keep.iter().map(|&i| matched[i]).collect();
-            let _ = removed;
             let n_visible = statuses
                 .iter()
                 .filter(|s| **s != LandmarkStatus::NotVisible)
@@ -188,7 +188,6 @@ impl LowLevel {
             frame,
             &statuses,
             &matched,
-            &visible,
             measured,
             initialised,
             lost,
@@ -204,9 +203,9 @@ impl LowLevel {
     }
 
     /// Deletes landmarks that failed too often (§4.8) and, when the map is full, not-visible
-    /// ones (oldest first) so `init_per_frame` new ones fit. Returns the count removed and the
+    /// ones (oldest first) so `init_per_frame` new ones fit. Returns the
     /// old indices of the tracks kept, in order.
-    fn prune(&mut self, statuses: &[LandmarkStatus]) -> (usize, Vec<usize>) {
+    fn prune(&mut self, statuses: &[LandmarkStatus]) -> Vec<usize> {
         let cfg = &self.cfg;
         let mut drop: Vec<bool> = self
             .tracks
@@ -228,18 +227,16 @@ impl LowLevel {
             }
         }
         let mut keep = Vec::with_capacity(self.tracks.len());
-        let mut removed = 0;
         let tracks = std::mem::take(&mut self.tracks);
         for (i, (t, d)) in tracks.into_iter().zip(drop).enumerate() {
             if d {
                 self.ekf.remove_landmark(t.id);
-                removed += 1;
             } else {
                 keep.push(i);
                 self.tracks.push(t);
             }
         }
-        (removed, keep)
+        keep
     }
 
     /// Up to `init_tries_per_frame` random windows; stops when enough landmarks are visible
@@ -330,7 +327,6 @@ impl LowLevel {
         frame: u64,
         statuses: &[LandmarkStatus],
         matched: &[Option<Vector2<f64>>],
-        _visible: &[Visible],
         measured: usize,
         initialised: usize,
         lost: bool,
@@ -379,11 +375,6 @@ impl LowLevel {
             times,
         }
     }
-}
-
-#[cold]
-fn unreachable_predict() {
-    debug_assert!(false, "predict rejected a positive finite time step");
 }
 
 #[cfg(test)]

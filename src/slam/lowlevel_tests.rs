@@ -43,3 +43,22 @@ fn unusable_frames_are_flagged_and_only_predicted_through() {
     let e = slam.step(&img, &img, 2.0 / 30.0);
     assert_eq!(e.frame_problem, None, "a good frame after bad ones is used");
 }
+
+#[test]
+fn a_nan_first_time_does_not_poison_later_frames() {
+    let rig = thesis_rig(320, 240);
+    let mut slam = LowLevel::new(rig, LowLevelConfig::default(), 0);
+    let img = GrayImage::new(320, 240, 100);
+    let e = slam.step(&img, &img, f64::NAN);
+    assert_eq!(e.frame_problem, Some(FrameProblem::TimeNotAdvancing));
+    let e = slam.step(&img, &img, 5.0);
+    assert_eq!(e.frame_problem, None);
+    let e = slam.step(&img, &img, 4.0);
+    assert_eq!(
+        e.frame_problem,
+        Some(FrameProblem::TimeNotAdvancing),
+        "backwards"
+    );
+    let e = slam.step(&img, &img, 5.1);
+    assert_eq!(e.frame_problem, None);
+}
