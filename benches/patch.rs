@@ -32,12 +32,7 @@ fn texture(width: u32, height: u32) -> GrayImage {
 }
 
 fn thesis_camera() -> CameraIntrinsics {
-    let distortion = Distortion {
-        k1: -0.31307,
-        k2: 0.09325,
-        p1: -0.0002,
-        p2: 0.0,
-    };
+    let distortion = Distortion::THESIS;
     let fx = focal_px_for_hfov(&distortion, 159.5, 100f64.to_radians()).expect("100° lens");
     CameraIntrinsics {
         width: 320,

@@ -236,19 +236,9 @@ fn rig(scale: f64) -> StereoRig {
         fy: 180.0 * scale,
         cx: 159.5 * scale + 0.5 * (scale - 1.0),
         cy: 119.5 * scale + 0.5 * (scale - 1.0),
-        distortion: Distortion {
-            k1: -0.31307,
-            k2: 0.09325,
-            p1: -0.0002,
-            p2: 0.0,
-        },
+        distortion: Distortion::THESIS,
     };
-    StereoRig {
-        left: cam,
-        right: cam,
-        right_from_left_r: Matrix3::identity(),
-        right_from_left_t: Vector3::new(-0.40, 0.0, 0.0),
-    }
+    StereoRig::parallel(cam, 0.40)
 }
 
 /// Camera 1.4 m up at `(east, north)` looking along yaw `ψ` (from east, counter-clockwise).

@@ -13,6 +13,14 @@ pub struct Distortion {
 }
 
 impl Distortion {
+    /// The thesis's measured wide-angle lens (eq. 4.33-4.34 example values).
+    pub const THESIS: Distortion = Distortion {
+        k1: -0.31307,
+        k2: 0.09325,
+        p1: -0.0002,
+        p2: 0.0,
+    };
+
     /// `x_d = x(1 + k1 r² + k2 r⁴) + 2 p1 x y + p2 (r² + 2x²)`,
     /// `y_d = y(1 + k1 r² + k2 r⁴) + p1 (r² + 2y²) + 2 p2 x y`, `r² = x² + y²` (eq. 4.33-4.34).
     pub fn distort(&self, xn: Vector2<f64>) -> Vector2<f64> {

@@ -173,6 +173,17 @@ pub struct StereoRig {
 }
 
 impl StereoRig {
+    /// Two identical, parallel cameras, the right one `baseline_m` to the right of the left:
+    /// `R = I`, `T = (−baseline_m, 0, 0)`.
+    pub fn parallel(camera: CameraIntrinsics, baseline_m: f64) -> Self {
+        Self {
+            left: camera,
+            right: camera,
+            right_from_left_r: Matrix3::identity(),
+            right_from_left_t: Vector3::new(-baseline_m, 0.0, 0.0),
+        }
+    }
+
     /// Baseline `|T|`, metres.
     pub fn baseline_m(&self) -> f64 {
         self.right_from_left_t.norm()

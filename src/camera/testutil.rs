@@ -1,15 +1,10 @@
 //! Test helpers: numeric Jacobians and the thesis rig.
 
 use super::{CameraIntrinsics, Distortion, StereoRig};
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 
 /// Thesis distortion (eq. 4.33-4.34 example values).
-pub const THESIS_DISTORTION: Distortion = Distortion {
-    k1: -0.31307,
-    k2: 0.09325,
-    p1: -0.0002,
-    p2: 0.0,
-};
+pub const THESIS_DISTORTION: Distortion = Distortion::THESIS;
 
 /// One thesis camera at `width x height` with `fx = fy` from the ~100° field of view.
 pub fn thesis_camera(width: u32, height: u32) -> CameraIntrinsics {
@@ -33,13 +28,7 @@ pub fn thesis_camera(width: u32, height: u32) -> CameraIntrinsics {
 
 /// Thesis rig: identical cameras, `R = I`, right camera 0.40 m to the right (`T = (−0.4, 0, 0)`).
 pub fn thesis_rig(width: u32, height: u32) -> StereoRig {
-    let cam = thesis_camera(width, height);
-    StereoRig {
-        left: cam,
-        right: cam,
-        right_from_left_r: Matrix3::identity(),
-        right_from_left_t: Vector3::new(-0.40, 0.0, 0.0),
-    }
+    StereoRig::parallel(thesis_camera(width, height), 0.40)
 }
 
 /// A rig with a slightly rotated, offset right camera and different intrinsics, to exercise the

@@ -4,7 +4,6 @@
 pub mod run;
 
 use chrono::{Duration, NaiveDate, NaiveDateTime};
-use nalgebra::{Matrix3, Vector3};
 use navgate::camera::{rig_to_toml, CameraIntrinsics, Distortion, StereoRig};
 use navgate::geo::{Enu, LocalTangentPlane, Wgs84};
 use navgate::nmea::{EmitConfig, FixKind, NmeaVersion, OutputFix, SentenceSet, Talker};
@@ -43,19 +42,9 @@ pub fn rig(width: u32, height: u32) -> StereoRig {
         fy: 0.56 * f64::from(width),
         cx: (f64::from(width) - 1.0) / 2.0,
         cy: (f64::from(height) - 1.0) / 2.0,
-        distortion: Distortion {
-            k1: -0.31307,
-            k2: 0.09325,
-            p1: -0.0002,
-            p2: 0.0,
-        },
+        distortion: Distortion::THESIS,
     };
-    StereoRig {
-        left: cam,
-        right: cam,
-        right_from_left_r: Matrix3::identity(),
-        right_from_left_t: Vector3::new(-0.40, 0.0, 0.0),
-    }
+    StereoRig::parallel(cam, 0.40)
 }
 
 /// Ground truth on `times_s` from a path function `t ↦ (east, north)`; yaw from the direction

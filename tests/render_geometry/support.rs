@@ -27,19 +27,9 @@ pub fn thesis_rig() -> StereoRig {
         fy: 180.0,
         cx: 159.5,
         cy: 119.5,
-        distortion: Distortion {
-            k1: -0.31307,
-            k2: 0.09325,
-            p1: -0.0002,
-            p2: 0.0,
-        },
+        distortion: Distortion::THESIS,
     };
-    StereoRig {
-        left: cam,
-        right: cam,
-        right_from_left_r: Matrix3::identity(),
-        right_from_left_t: Vector3::new(-0.40, 0.0, 0.0),
-    }
+    StereoRig::parallel(cam, 0.40)
 }
 
 /// Camera at `position` looking along yaw `ψ` (from east, counter-clockwise), level.

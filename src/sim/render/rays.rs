@@ -223,12 +223,7 @@ mod tests {
             fy: 36.0,
             cx: 31.5,
             cy: 23.5,
-            distortion: Distortion {
-                k1: -0.31307,
-                k2: 0.09325,
-                p1: -0.0002,
-                p2: 0.0,
-            },
+            distortion: Distortion::THESIS,
         }
     }
 
