@@ -60,6 +60,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     timing.push('\n');
     let mut totals_ms: Vec<f64> = Vec::new();
     let (mut landmarks_sum, mut measured_sum, mut lost_frames) = (0usize, 0usize, 0usize);
+    let (mut nis_sum, mut nis_dof) = (0.0f64, 0usize);
     let mut task_sums = [0.0f64; 4];
     let started = std::time::Instant::now();
     let overlay_dir = out_dir.join("overlay");
@@ -109,6 +110,10 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         }
         landmarks_sum += e.landmarks.len();
         measured_sum += e.measured;
+        if let Some(u) = e.update {
+            nis_sum += u.nis;
+            nis_dof += u.dof;
+        }
         lost_frames += usize::from(e.lost);
         if args.progress && e.frame % 300 == 0 {
             eprint!("\rreplay: frame {} ", e.frame);
@@ -146,6 +151,8 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         "mean_initialisation_ms": task_sums[3] / n,
         "landmarks_mean": landmarks_sum as f64 / n,
         "measured_mean": measured_sum as f64 / n,
+        // Σ NIS / Σ dof over all updates: ≈ 1 when `pixel_sigma` is the matcher's real noise.
+        "nis_per_dof": (nis_dof > 0).then(|| nis_sum / nis_dof as f64),
         "lost_frames": lost_frames,
         "wall_s": wall_s,
         "out": out_dir.display().to_string(),

@@ -104,6 +104,11 @@ pub struct LowLevelConfig {
     /// Rotate the velocity with the heading in the prediction (beyond the thesis, see
     /// `slam::motion`): the velocity keeps its direction in the vehicle frame through a turn.
     pub velocity_turns_with_heading: bool,
+    /// Evaluate `∂h/∂pose` at each landmark's first estimate (beyond the thesis; see
+    /// `Ekf::set_first_estimate_jacobians`). Off by default: it makes the filter consistent on
+    /// simulated measurements (`slam::nees_tests`), but on rendered drives the relinearised
+    /// Jacobians drift less (first 2000 frames of `city-loop`: 2.5 % against 3.6 %).
+    pub first_estimate_jacobians: bool,
     /// Treat the first landmark as exactly known (the thesis, §4.9). With `P = 0` at the start
     /// the gauge is already fixed, so this only adds the first triangulation's error as a
     /// certainty.
@@ -146,6 +151,7 @@ impl Default for LowLevelConfig {
             stereo: StereoMatch::Fresh,
             side_slip_sigma_mps: 0.05,
             velocity_turns_with_heading: true,
+            first_estimate_jacobians: false,
             first_landmark_known: true,
             point_gate_chi2: 16.27,
             seed: 1,

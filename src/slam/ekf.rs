@@ -41,6 +41,10 @@ pub struct Ekf {
     /// `ids[k]` is the landmark in slot `k` (≤ ~60 landmarks: a linear search beats hashing).
     pub(super) ids: Vec<LandmarkId>,
     next_id: u32,
+    /// `first_y[k]`: landmark `k`'s position when it was added (its first estimate).
+    first_y: Vec<Vector3<f64>>,
+    /// Linearise `∂h/∂pose` at the landmarks' first estimates (see [`Self::linearisation_point`]).
+    first_estimate_jacobians: bool,
     /// Predict with [`super::motion::apply_motion_turning`] instead of the thesis's model.
     velocity_turns: bool,
 }
@@ -56,6 +60,8 @@ impl Ekf {
             p,
             ids: Vec::new(),
             next_id: 0,
+            first_y: Vec::new(),
+            first_estimate_jacobians: false,
             velocity_turns: false,
         }
     }
@@ -64,6 +70,27 @@ impl Ekf {
     /// thesis's (the default).
     pub fn set_velocity_turns_with_heading(&mut self, on: bool) {
         self.velocity_turns = on;
+    }
+
+    /// First-estimates Jacobians (beyond the thesis; Huang, Mourikis & Roumeliotis 2008):
+    /// `∂h_i/∂pose = ∂(R(q)ᵀ·(Y − X))/∂(X, q)` is evaluated at `Y = Y_i` as first estimated
+    /// instead of its current estimate. The thesis's choice (current estimate) relinearises
+    /// each landmark every frame, and the differing linearisation points give the filter
+    /// yaw information the measurements do not hold (unobservable global yaw made
+    /// "observable"): over-confidence that grows with the landmark's depth uncertainty.
+    pub fn set_first_estimate_jacobians(&mut self, on: bool) {
+        self.first_estimate_jacobians = on;
+    }
+
+    /// Where `∂h/∂pose` of landmark `id` is evaluated: its first estimate with
+    /// first-estimates Jacobians on, its current estimate otherwise.
+    pub fn linearisation_point(&self, id: LandmarkId) -> Option<Vector3<f64>> {
+        let slot = self.ids.iter().position(|&k| k == id)?;
+        if self.first_estimate_jacobians {
+            Some(self.first_y[slot])
+        } else {
+            self.landmark(id)
+        }
     }
 
     /// Number of landmarks.
@@ -166,7 +193,7 @@ impl Ekf {
     /// `S_i` (eq. 4.44) of the 3D point measurement `h_i` of landmark `id` with noise `r`.
     pub fn innovation_covariance(&self, id: LandmarkId, r: &Matrix3<f64>) -> Option<Matrix3<f64>> {
         let vehicle = self.vehicle();
-        let y = self.landmark(id)?;
+        let y = self.linearisation_point(id)?;
         self.innovation_covariance_of(id, &d_h_d_pose(&vehicle, &y), &d_h_d_landmark(&vehicle), r)
     }
 
@@ -265,6 +292,7 @@ impl Ekf {
         let id = LandmarkId(self.next_id);
         self.next_id = self.next_id.wrapping_add(1);
         self.ids.push(id);
+        self.first_y.push(y);
         Ok(id)
     }
 
@@ -275,6 +303,7 @@ impl Ekf {
         };
         let slot = (o - VEHICLE_DIM) / LANDMARK_DIM;
         self.ids.remove(slot);
+        self.first_y.remove(slot);
         let x = std::mem::replace(&mut self.x, DVector::zeros(0));
         self.x = x.remove_rows(o, LANDMARK_DIM);
         let p = std::mem::replace(&mut self.p, DMatrix::zeros(0, 0));

@@ -132,3 +132,41 @@ fn planar_pose_covariance_matches_finite_differences() {
     let err = relative_error(&ekf.vehicle_pose_covariance_planar(), &expected);
     assert!(err < 1e-8, "{err:e}");
 }
+
+#[test]
+fn first_estimate_jacobians_linearise_at_the_position_each_landmark_was_added_at() {
+    use crate::slam::ekf_update::PointMeasurement;
+    let mut rng = SimRng::new(5, 0);
+    let mut ekf = random_filter(&mut rng, 3);
+    let ids = ekf.landmark_ids().to_vec();
+    let first: Vec<Vector3<f64>> = ids
+        .iter()
+        .map(|&id| ekf.landmark(id).expect("in the map"))
+        .collect();
+    ekf.set_first_estimate_jacobians(true);
+    let measurements: Vec<PointMeasurement> = ids
+        .iter()
+        .map(|&id| PointMeasurement {
+            id,
+            z_vehicle_m: ekf.predicted_measurement(id).expect("in the map")
+                + Vector3::new(0.3, -0.1, 0.5),
+            r: Matrix3::identity() * 0.01,
+        })
+        .collect();
+    ekf.update(&measurements).expect("update");
+    assert!(ekf.remove_landmark(ids[0]));
+    for (k, &id) in ids.iter().enumerate().skip(1) {
+        assert!(
+            (ekf.landmark(id).expect("in the map") - first[k]).norm() > 1e-3,
+            "the update moved it"
+        );
+        assert_eq!(
+            ekf.linearisation_point(id),
+            Some(first[k]),
+            "slots stay aligned"
+        );
+    }
+    ekf.set_first_estimate_jacobians(false);
+    assert_eq!(ekf.linearisation_point(ids[2]), ekf.landmark(ids[2]));
+    assert_eq!(ekf.linearisation_point(ids[0]), None);
+}

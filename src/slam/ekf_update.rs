@@ -82,10 +82,11 @@ impl Ekf {
                 return Err(EkfError::NonFiniteInput(m.id));
             }
             let y = self.x.fixed_rows::<3>(offset).into_owned();
+            let y_lin = self.linearisation_point(m.id).unwrap_or(y);
             blocks.push(Block {
                 offset,
                 eta: m.z_vehicle_m - landmark_in_vehicle(&vehicle, &y),
-                h_pose: d_h_d_pose(&vehicle, &y),
+                h_pose: d_h_d_pose(&vehicle, &y_lin),
                 h_landmark,
                 r: m.r,
             });

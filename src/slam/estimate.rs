@@ -58,6 +58,9 @@ pub struct LocalEstimate {
     /// Why the frame was not used, if it was not.
     pub frame_problem: Option<FrameProblem>,
     pub times: TaskTimes,
+    /// The frame's stacked update (its NIS is the filter's health: `nis/dof ≈ 1` when the
+    /// assumed pixel noise is right); `None` if the update failed or the frame was not used.
+    pub update: Option<crate::slam::UpdateReport>,
 }
 
 /// A frame the low level cannot use (the filter only predicts through it).

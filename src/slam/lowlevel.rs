@@ -34,6 +34,8 @@ pub struct LowLevel {
     ekf: Ekf,
     tracks: Vec<Track>,
     t_prev_s: Option<f64>,
+    /// The last stacked update's report.
+    last_update: Option<crate::slam::UpdateReport>,
     rng: SimRng,
     frame: u64,
     frames_short: u32,
@@ -58,6 +60,7 @@ impl LowLevel {
         };
         let mut ekf = Ekf::new(vehicle, SMatrix::<f64, VEHICLE_DIM, VEHICLE_DIM>::zeros());
         ekf.set_velocity_turns_with_heading(cfg.velocity_turns_with_heading);
+        ekf.set_first_estimate_jacobians(cfg.first_estimate_jacobians);
         Self {
             rig,
             noise,
@@ -65,6 +68,7 @@ impl LowLevel {
             ekf,
             tracks: Vec::new(),
             t_prev_s: None,
+            last_update: None,
             rng: SimRng::new(cfg.seed, 0x51a4),
             frame: 0,
             frames_short: 0,
@@ -92,6 +96,7 @@ impl LowLevel {
         let mut times = TaskTimes::default();
         let frame = self.frame;
         self.frame += 1;
+        self.last_update = None;
         let advancing = t_s.is_finite() && self.t_prev_s.is_none_or(|t0| t_s > t0);
         let mut problem = if !advancing {
             Some(FrameProblem::TimeNotAdvancing)
@@ -139,7 +144,8 @@ impl LowLevel {
             times.measurement_ms = ms_since(t);
 
             let t = Instant::now();
-            let applied = outcome.apply(&mut self.ekf, self.cfg.measurement);
+            self.last_update = outcome.apply(&mut self.ekf, self.cfg.measurement);
+            let applied = self.last_update.is_some();
             if self.cfg.side_slip_sigma_mps > 0.0 {
                 // Cannot fail for a finite state; an error leaves the filter unchanged.
                 let _ = self.ekf.update_no_side_slip(self.cfg.side_slip_sigma_mps);
@@ -373,6 +379,7 @@ impl LowLevel {
             lost,
             frame_problem,
             times,
+            update: self.last_update.filter(|_| frame_problem.is_none()),
         }
     }
 }

@@ -109,6 +109,7 @@ mod tests {
             lost: false,
             frame_problem: None,
             times: TaskTimes::default(),
+            update: None,
         }
     }
 

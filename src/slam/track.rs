@@ -3,7 +3,7 @@
 
 use super::config::{LowLevelConfig, MeasurementModel, PatchWarp, StereoMatch};
 use super::ekf::Ekf;
-use super::ekf_update::{PixelMeasurement, PointMeasurement};
+use super::ekf_update::{PixelMeasurement, PointMeasurement, UpdateReport};
 use super::init::NewLandmark;
 use super::measurement::{
     d_h_d_landmark, d_h_d_pose, landmark_in_vehicle, triangulation_covariance_at,
@@ -149,14 +149,13 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// Applies the stacked update; `false` (and the filter unchanged) if it failed.
-    pub fn apply(&self, ekf: &mut Ekf, model: MeasurementModel) -> bool {
+    /// Applies the stacked update: its report, `None` (and the filter unchanged) if it failed.
+    pub fn apply(&self, ekf: &mut Ekf, model: MeasurementModel) -> Option<UpdateReport> {
         let result = match model {
-            MeasurementModel::Point if !self.points.is_empty() => ekf.update(&self.points),
-            MeasurementModel::Pixels if !self.pixels.is_empty() => ekf.update_pixels(&self.pixels),
-            _ => return true,
+            MeasurementModel::Point => ekf.update(&self.points),
+            MeasurementModel::Pixels => ekf.update_pixels(&self.pixels),
         };
-        result.is_ok()
+        result.ok()
     }
 }
 
@@ -277,7 +276,7 @@ pub fn measure_visible(
         })();
         match matched {
             Some((found, z, r)) => {
-                let y = ekf.landmark(track.id).unwrap_or_default();
+                let y = ekf.linearisation_point(track.id).unwrap_or_default();
                 match cfg.measurement {
                     MeasurementModel::Point => out.points.push(PointMeasurement {
                         id: track.id,
