@@ -5,6 +5,8 @@
 //! - [`nmea`]: byte framer, sentence parser (→ [`nmea::GpsFix`]), emitter of corrected sentences.
 //! - [`geo`]: WGS84 ↔ ECEF ↔ local ENU tangent plane.
 //! - [`time`]: monotonic [`time::Timestamp`] (ns) and the advancing output UTC clock.
+//! - [`rng`]: seeded SplitMix64 random numbers (the simulator's scenes and noise, the low level's
+//!   initialisation windows), so every run reproduces bit for bit.
 //! - [`gateway`]: the output policy: which fix kind, which sentences, when (pass-through today,
 //!   fused estimates from the SLAM steps later).
 //! - [`camera`]: stereo rig model (Brown-Conrady distortion, analytic Jacobians, triangulation,
@@ -32,6 +34,7 @@ pub mod geo;
 pub mod nmea;
 pub mod outputs;
 pub mod pipeline;
+pub mod rng;
 pub mod sensors;
 pub mod sim;
 /// Stereo visual SLAM (thesis ch. 4): the per-sub-map EKF.

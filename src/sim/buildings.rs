@@ -3,8 +3,8 @@
 //! and the facades along each street for the GPS sky mask.
 
 use super::grid::{Axis, Grid, Rect, SegmentId};
-use super::rng::SimRng;
 use super::scenario::CitySection;
+use crate::rng::SplitMix64;
 use std::collections::HashMap;
 
 /// Which side of a street: lower or higher cross coordinate (south/west or north/east).
@@ -58,7 +58,7 @@ struct SideStyle {
 impl Buildings {
     /// Deterministic in `seed`.
     pub fn generate(grid: &Grid, city: &CitySection, seed: u64) -> Self {
-        let mut rng = SimRng::new(seed, 0xB1D6);
+        let mut rng = SplitMix64::new(seed, 0xB1D6);
         let mut canyon: HashMap<SegmentId, [f64; 2]> = HashMap::new();
         for c in &city.canyon {
             for span in &c.spans {
@@ -211,7 +211,7 @@ impl Buildings {
     #[allow(clippy::too_many_arguments)]
     fn fill_side(
         &mut self,
-        rng: &mut SimRng,
+        rng: &mut SplitMix64,
         axis: Axis,
         along: [f64; 2],
         kerb: f64,

@@ -2,9 +2,9 @@
 //! posts and parked cars as boxes.
 
 use super::{left_edge_offset, outdoor, plain, City};
+use crate::rng::SplitMix64;
 use crate::sim::grid::{Axis, Grid, Rect, SegmentId};
 use crate::sim::lighting::Sun;
-use crate::sim::rng::SimRng;
 use crate::sim::scene::{BoxPrim, GroundPatch, Material};
 use crate::sim::texture::TextureLibrary;
 
@@ -165,10 +165,10 @@ pub(super) fn add_streets(
 pub(super) fn add_furniture(city: &City, lib: &TextureLibrary, sun: &Sun, out: &mut Vec<BoxPrim>) {
     let g = &city.grid;
     let f = &city.furniture;
-    let mut rng = SimRng::new(city.seed, 0xF0);
+    let mut rng = SplitMix64::new(city.seed, 0xF0);
     let lit = outdoor(sun);
     let lamp_glow = if sun.sun > 0.05 { 0.1 } else { 1.2 };
-    let place = |rng: &mut SimRng, per_100m: f64, a0: f64, a1: f64| -> Vec<f64> {
+    let place = |rng: &mut SplitMix64, per_100m: f64, a0: f64, a1: f64| -> Vec<f64> {
         let n = (per_100m * (a1 - a0) / 100.0).floor() as usize;
         let step = (a1 - a0) / n.max(1) as f64;
         (0..n)

@@ -24,10 +24,10 @@ pub mod nmea_out;
 pub mod stats;
 
 use super::city::City;
-use super::rng::SimRng;
 use super::route::Route;
 use super::scenario::{GpsSection, Scenario};
 use super::sky::{canyon_mask_deg, dop, Constellation, Dop, SatView};
+use crate::rng::SplitMix64;
 use chrono::{DateTime, Duration, Utc};
 
 /// Why there is no fix.
@@ -118,7 +118,7 @@ impl GpsTrack {
 #[derive(Debug, Clone)]
 pub struct ErrorProcess {
     cfg: GpsSection,
-    rng: SimRng,
+    rng: SplitMix64,
     bias_m: [f64; 3],
     /// Offset and end time of the current multipath jump.
     jump: Option<([f64; 2], f64)>,
@@ -126,7 +126,7 @@ pub struct ErrorProcess {
 
 impl ErrorProcess {
     pub fn new(cfg: GpsSection, seed: u64) -> Self {
-        let mut rng = SimRng::new(seed, 0x6E55);
+        let mut rng = SplitMix64::new(seed, 0x6E55);
         let vf = cfg.vertical_factor;
         let bias_m = [
             rng.normal() * cfg.bias_sigma_m,
@@ -226,7 +226,7 @@ pub fn simulate(sc: &Scenario, city: &City, route: &Route, duration_s: f64) -> G
     let cfg = sc.gps;
     let sky = Constellation::new(cfg.satellites, sc.scenario.seed);
     let mut err = ErrorProcess::new(cfg, sc.scenario.seed);
-    let mut rng = SimRng::new(sc.scenario.seed, 0x0E7A);
+    let mut rng = SplitMix64::new(sc.scenario.seed, 0x0E7A);
     let antenna_m = route.camera_height_m;
     let mut epochs = Vec::new();
     let mut outages: Vec<OutageInterval> = Vec::new();
@@ -349,8 +349,8 @@ pub fn simulate(sc: &Scenario, city: &City, route: &Route, duration_s: f64) -> G
 /// What GSV lists: nothing in a tunnel, at most 3 weak satellites in an outage zone, else every
 /// satellite above the cut-off with SNR `25 + 20 sin e` dB-Hz in line of sight, `12 + 8 sin e`
 /// reflected (±2 dB).
-fn tracked(sats: &[SatView], state: ReceiverState, rng: &mut SimRng) -> Vec<(SatView, f64)> {
-    let snr = |s: &SatView, rng: &mut SimRng| {
+fn tracked(sats: &[SatView], state: ReceiverState, rng: &mut SplitMix64) -> Vec<(SatView, f64)> {
+    let snr = |s: &SatView, rng: &mut SplitMix64| {
         let se = s.el_deg.to_radians().sin();
         let base = if s.los {
             25.0 + 20.0 * se

@@ -81,13 +81,13 @@ impl ErrorStats {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::rng::SimRng;
+    use crate::rng::SplitMix64;
 
     #[test]
     fn ar1_series_has_its_correlation_time_and_rayleigh_quantiles() {
         let tau = 40.0;
         let phi = (-1.0f64 / tau).exp();
-        let mut rng = SimRng::new(1, 1);
+        let mut rng = SplitMix64::new(1, 1);
         let (mut a, mut b) = (0.0, 0.0);
         let mut v = Vec::new();
         for _ in 0..200_000 {

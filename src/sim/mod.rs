@@ -12,7 +12,6 @@ pub mod grid;
 pub mod lighting;
 pub mod path;
 pub mod render;
-pub mod rng;
 pub mod route;
 pub mod scenario;
 pub mod scene;

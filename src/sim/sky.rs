@@ -3,7 +3,7 @@
 
 use super::buildings::StreetWalls;
 use super::grid::Axis;
-use super::rng::SimRng;
+use crate::rng::SplitMix64;
 use nalgebra::{Matrix4, RowVector4};
 
 /// Lowest elevation a satellite is tracked at, degrees.
@@ -47,7 +47,7 @@ impl Constellation {
     /// `count` satellites, elevation `asin(u)` with `u` uniform in `[sin 8°, sin 85°]`, azimuths
     /// spread around the sky with jitter.
     pub fn new(count: u32, seed: u64) -> Self {
-        let mut rng = SimRng::new(seed, 0x5A7);
+        let mut rng = SplitMix64::new(seed, 0x5A7);
         let mut prns: Vec<u32> = (1..=32).collect();
         for i in (1..prns.len()).rev() {
             prns.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);

@@ -1,13 +1,13 @@
 use super::*;
 use crate::camera::testutil::{numeric_jacobian, relative_error};
-use crate::sim::rng::SimRng;
+use crate::rng::SplitMix64;
 use crate::slam::state::quaternion_from_wxyz;
 use crate::slam::testutil::{dense_motion, max_abs_diff, random_filter, random_spd3, NOISE};
 use nalgebra::{DMatrix, Matrix3, SVector, Vector3};
 
 #[test]
 fn predict_equals_the_dense_formula() {
-    let mut rng = SimRng::new(1, 0);
+    let mut rng = SplitMix64::new(1, 0);
     let mut ekf = random_filter(&mut rng, 6);
     let (f, q) = dense_motion(&ekf, 0.05);
     let expected_p = &f * ekf.covariance() * f.transpose() + q;
@@ -29,7 +29,7 @@ fn landmark_from(x: &SVector<f64, VEHICLE_DIM>, z: &Vector3<f64>) -> Vector3<f64
 
 #[test]
 fn add_landmark_equals_the_dense_formula_with_a_numeric_jacobian() {
-    let mut rng = SimRng::new(2, 0);
+    let mut rng = SplitMix64::new(2, 0);
     for known in [false, true] {
         let mut ekf = random_filter(&mut rng, 4);
         let n = ekf.state_vector().len();
@@ -91,7 +91,7 @@ fn a_known_landmark_at_the_start_has_zero_covariance() {
 
 #[test]
 fn remove_landmark_drops_its_rows_and_columns_and_compacts_the_slots() {
-    let mut rng = SimRng::new(3, 0);
+    let mut rng = SplitMix64::new(3, 0);
     let mut ekf = random_filter(&mut rng, 4);
     let ids = ekf.landmark_ids().to_vec();
     let before = ekf.clone();
@@ -120,7 +120,7 @@ fn remove_landmark_drops_its_rows_and_columns_and_compacts_the_slots() {
 
 #[test]
 fn planar_pose_covariance_matches_finite_differences() {
-    let mut rng = SimRng::new(8, 0);
+    let mut rng = SplitMix64::new(8, 0);
     let ekf = random_filter(&mut rng, 2);
     let planar = |x: &SVector<f64, 7>| {
         let q = quaternion_from_wxyz(&x.fixed_rows::<4>(QUATERNION).into_owned());
@@ -136,7 +136,7 @@ fn planar_pose_covariance_matches_finite_differences() {
 #[test]
 fn first_estimate_jacobians_linearise_at_the_position_each_landmark_was_added_at() {
     use crate::slam::ekf_update::PointMeasurement;
-    let mut rng = SimRng::new(5, 0);
+    let mut rng = SplitMix64::new(5, 0);
     let mut ekf = random_filter(&mut rng, 3);
     let ids = ekf.landmark_ids().to_vec();
     let first: Vec<Vector3<f64>> = ids

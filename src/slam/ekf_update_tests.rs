@@ -1,6 +1,6 @@
 use super::*;
 use crate::camera::testutil::thesis_rig;
-use crate::sim::rng::SimRng;
+use crate::rng::SplitMix64;
 use crate::slam::measurement::stereo_pixels_of_landmark;
 use crate::slam::motion::MotionNoise;
 use crate::slam::state::{VehicleState, ANGULAR_VELOCITY};
@@ -13,7 +13,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, SMatrix, Vector3, Vector4};
 
 #[test]
 fn point_update_equals_the_dense_formula_and_h_matches_finite_differences() {
-    let mut rng = SimRng::new(4, 0);
+    let mut rng = SplitMix64::new(4, 0);
     let mut ekf = random_filter(&mut rng, 8);
     let ids = ekf.landmark_ids().to_vec();
     let measured = [ids[0], ids[3], ids[4], ids[7]];
@@ -79,7 +79,7 @@ fn point_update_equals_the_dense_formula_and_h_matches_finite_differences() {
 #[test]
 fn pixel_update_equals_the_dense_formula() {
     let rig = thesis_rig(320, 240);
-    let mut rng = SimRng::new(5, 0);
+    let mut rng = SplitMix64::new(5, 0);
     let mut ekf = random_filter(&mut rng, 6);
     let vehicle = ekf.vehicle();
     let n = ekf.state_vector().len();
@@ -125,7 +125,7 @@ fn pixel_update_equals_the_dense_formula() {
 
 #[test]
 fn failed_updates_leave_the_filter_unchanged() {
-    let mut rng = SimRng::new(6, 0);
+    let mut rng = SplitMix64::new(6, 0);
     let mut ekf = random_filter(&mut rng, 3);
     let id = ekf.landmark_ids()[0];
     let before = ekf.clone();
@@ -187,7 +187,7 @@ fn failed_updates_leave_the_filter_unchanged() {
 
 #[test]
 fn covariance_stays_symmetric_positive_semidefinite_over_1000_random_updates() {
-    let mut rng = SimRng::new(7, 0);
+    let mut rng = SplitMix64::new(7, 0);
     let vehicle =
         VehicleState::at_origin(Vector3::new(0.0, 0.0, 8.0), Vector3::new(0.0, 0.05, 0.0));
     let mut ekf = Ekf::new(vehicle, SMatrix::zeros());

@@ -20,7 +20,7 @@ use super::motion::MotionNoise;
 use super::state::{yaw_rad, VehicleState, VEHICLE_DIM};
 use super::track::{measure_visible, select, Track, Visible};
 use crate::camera::StereoRig;
-use crate::sim::rng::SimRng;
+use crate::rng::SplitMix64;
 use crate::vision::GrayImage;
 use nalgebra::{SMatrix, Vector2, Vector3};
 use std::time::Instant;
@@ -36,7 +36,7 @@ pub struct LowLevel {
     t_prev_s: Option<f64>,
     /// The last stacked update's report.
     last_update: Option<crate::slam::UpdateReport>,
-    rng: SimRng,
+    rng: SplitMix64,
     frame: u64,
     frames_short: u32,
     ever_initialised: bool,
@@ -69,7 +69,7 @@ impl LowLevel {
             tracks: Vec::new(),
             t_prev_s: None,
             last_update: None,
-            rng: SimRng::new(cfg.seed, 0x51a4),
+            rng: SplitMix64::new(cfg.seed, 0x51a4),
             frame: 0,
             frames_short: 0,
             ever_initialised: false,

@@ -14,7 +14,7 @@
 
 use crate::camera::testutil::thesis_rig;
 use crate::camera::{triangulate, StereoRig};
-use crate::sim::rng::SimRng;
+use crate::rng::SplitMix64;
 use crate::slam::config::MeasurementModel;
 use crate::slam::ekf_update::{PixelMeasurement, PointMeasurement};
 use crate::slam::measurement::{
@@ -69,7 +69,7 @@ fn planar_nees(truth: &VehicleState, ekf: &Ekf) -> f64 {
 }
 
 fn true_trajectory(
-    rng: &mut SimRng,
+    rng: &mut SplitMix64,
     v0_mps: f64,
     noise: &MotionNoise,
     turning: bool,
@@ -92,7 +92,7 @@ fn true_trajectory(
 }
 
 /// Corridor points every 0.4 m of path on each side.
-fn corridor(rng: &mut SimRng, truth: &[VehicleState]) -> Vec<Vector3<f64>> {
+fn corridor(rng: &mut SplitMix64, truth: &[VehicleState]) -> Vec<Vector3<f64>> {
     let dir = |s: &VehicleState| s.v_submap_mps.normalize();
     let (first, last) = (truth[0], truth[truth.len() - 1]);
     let mut stations: Vec<(Vector3<f64>, Vector3<f64>)> = (1..=225)
@@ -149,7 +149,7 @@ fn visible(
 /// Triangulation of the true pixels plus `N(0, σ²)` noise: `(z, R at the measured pixels)`.
 fn measure(
     rig: &StereoRig,
-    rng: &mut SimRng,
+    rng: &mut SplitMix64,
     px: &Vector4<f64>,
 ) -> Option<(Vector3<f64>, Matrix3<f64>)> {
     let n = px + Vector4::from_fn(|_, _| SIGMA_PX * rng.normal());
@@ -169,7 +169,7 @@ struct Setup {
 }
 
 /// True pixels plus `N(0, σ²)` noise.
-fn noisy(rng: &mut SimRng, px: &Vector4<f64>, sigma_px: f64) -> Vector4<f64> {
+fn noisy(rng: &mut SplitMix64, px: &Vector4<f64>, sigma_px: f64) -> Vector4<f64> {
     px + Vector4::from_fn(|_, _| sigma_px * rng.normal())
 }
 
@@ -179,7 +179,7 @@ fn noisy(rng: &mut SimRng, px: &Vector4<f64>, sigma_px: f64) -> Vector4<f64> {
 fn street_run(seed: u64, setup: Setup) -> Vec<f64> {
     let rig = thesis_rig(320, 240);
     let sigma = setup.sigma_px;
-    let mut rng = SimRng::new(seed, 0);
+    let mut rng = SplitMix64::new(seed, 0);
     let truth = true_trajectory(&mut rng, 10.0, &NOISE, true);
     let world = corridor(&mut rng, &truth);
     let mut ekf = Ekf::new(truth[0], SMatrix::zeros());
@@ -371,7 +371,7 @@ const SLOW_NOISE: MotionNoise = MotionNoise {
 /// initialisation and the stacked update together where linearisation errors are small.
 fn persistent_run(seed: u64) -> Vec<f64> {
     let rig = thesis_rig(320, 240);
-    let mut rng = SimRng::new(seed, 1);
+    let mut rng = SplitMix64::new(seed, 1);
     let truth = true_trajectory(&mut rng, 0.0, &SLOW_NOISE, false);
     let world: Vec<Vector3<f64>> = (0..12)
         .map(|_| {
@@ -428,7 +428,7 @@ fn persistent_landmarks_with_gaussian_point_noise_are_consistent() {
 /// Returns the average NEES after 1, 10 and 100 fusions over 200 trials.
 fn fused_triangulation_nees(depth_m: f64, r_at_estimate: bool) -> [f64; 3] {
     let rig = thesis_rig(320, 240);
-    let mut rng = SimRng::new(77, depth_m as u64);
+    let mut rng = SplitMix64::new(77, depth_m as u64);
     let p = Vector3::new(0.3 * depth_m, 0.1 * depth_m, depth_m);
     let (l, r) = rig.project_stereo(&p).expect("in view");
     let px = Vector4::new(l.x, l.y, r.x, r.y);

@@ -1,6 +1,6 @@
 //! Test helpers of the filter: random filters, dense reference formulas.
 
-use crate::sim::rng::SimRng;
+use crate::rng::SplitMix64;
 use crate::slam::motion::MotionNoise;
 use crate::slam::state::{normalisation_jacobian, VehicleState, QUATERNION, VEHICLE_DIM};
 use crate::slam::Ekf;
@@ -11,14 +11,14 @@ pub(crate) const NOISE: MotionNoise = MotionNoise {
     sigma_yaw_accel_radps2: 0.7,
 };
 
-pub(crate) fn random_spd3(rng: &mut SimRng, scale: f64) -> Matrix3<f64> {
+pub(crate) fn random_spd3(rng: &mut SplitMix64, scale: f64) -> Matrix3<f64> {
     let a = Matrix3::from_fn(|_, _| rng.normal() * scale);
     a * a.transpose() + Matrix3::identity() * (0.01 * scale * scale)
 }
 
 /// A vehicle off the origin with a full, quaternion-tangent covariance and `n` landmarks in
 /// front of it, then a few predictions.
-pub(crate) fn random_filter(rng: &mut SimRng, n: usize) -> Ekf {
+pub(crate) fn random_filter(rng: &mut SplitMix64, n: usize) -> Ekf {
     let vehicle = VehicleState {
         p_submap_m: Vector3::new(
             rng.range(-3.0, 3.0),

@@ -1,15 +1,16 @@
-//! Deterministic random numbers for the simulator: SplitMix64 (Steele, Lea, Flood 2014) with
-//! Box-Muller normals. Every stream is a pure function of its seed, so a scenario reproduces
-//! bit for bit.
+//! Deterministic random numbers: SplitMix64 (Steele, Lea, Flood 2014) with Box-Muller normals.
+//! Every stream is a pure function of its seed, so a scenario, and a low-level run with its
+//! `seed`, reproduce bit for bit. Shared by the simulator and the SLAM (its random
+//! initialisation windows).
 
 /// A SplitMix64 stream: `z = x + 0x9E3779B97F4A7C15`, output `mix(z)`.
 #[derive(Debug, Clone)]
-pub struct SimRng {
+pub struct SplitMix64 {
     state: u64,
     spare_normal: Option<f64>,
 }
 
-impl SimRng {
+impl SplitMix64 {
     /// A stream for `seed`; `stream` separates independent uses of one scenario seed.
     pub fn new(seed: u64, stream: u64) -> Self {
         let mut rng = Self {
@@ -69,7 +70,7 @@ mod tests {
 
     #[test]
     fn normals_have_unit_variance_and_streams_differ() {
-        let mut rng = SimRng::new(7, 1);
+        let mut rng = SplitMix64::new(7, 1);
         let n = 200_000;
         let (mut s1, mut s2) = (0.0, 0.0);
         for _ in 0..n {
@@ -81,7 +82,13 @@ mod tests {
         let var = s2 / n as f64 - mean * mean;
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((var - 1.0).abs() < 0.01, "var {var}");
-        assert_ne!(SimRng::new(7, 1).next_u64(), SimRng::new(7, 2).next_u64());
-        assert_eq!(SimRng::new(7, 1).next_u64(), SimRng::new(7, 1).next_u64());
+        assert_ne!(
+            SplitMix64::new(7, 1).next_u64(),
+            SplitMix64::new(7, 2).next_u64()
+        );
+        assert_eq!(
+            SplitMix64::new(7, 1).next_u64(),
+            SplitMix64::new(7, 1).next_u64()
+        );
     }
 }
