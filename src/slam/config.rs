@@ -106,8 +106,8 @@ pub struct LowLevelConfig {
     pub velocity_turns_with_heading: bool,
     /// Evaluate `∂h/∂pose` at each landmark's first estimate (beyond the thesis; see
     /// `Ekf::set_first_estimate_jacobians`). Off by default: it makes the filter consistent on
-    /// simulated measurements (`slam::nees_tests`), but on rendered drives the relinearised
-    /// Jacobians drift less (first 2000 frames of `city-loop`: 2.5 % against 3.6 %).
+    /// simulated measurements (`slam::nees_tests`), but on rendered drives it does not drift
+    /// less (whole `city-loop` without the dashboard: 7.2 % against 2.8 %; see README).
     pub first_estimate_jacobians: bool,
     /// Treat the first landmark as exactly known (the thesis, §4.9). With `P = 0` at the start
     /// the gauge is already fixed, so this only adds the first triangulation's error as a
