@@ -7,7 +7,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::{Matrix3, Matrix4, SMatrix, UnitQuaternion, Vector3};
-use navgate::camera::{CameraIntrinsics, Distortion, StereoRig};
+use navgate::camera::StereoRig;
 use navgate::slam::measurement::{landmark_in_vehicle, stereo_pixels_of_landmark};
 use navgate::slam::{Ekf, MotionNoise, PixelMeasurement, PointMeasurement, VehicleState};
 
@@ -16,18 +16,8 @@ const NOISE: MotionNoise = MotionNoise {
     sigma_yaw_accel_radps2: 0.7,
 };
 
-/// A thesis-like rig: 320x240, fx = fy = 180, 0.40 m baseline, K1 = −0.31307.
 fn rig() -> StereoRig {
-    let cam = CameraIntrinsics {
-        width: 320,
-        height: 240,
-        fx: 180.0,
-        fy: 180.0,
-        cx: 159.5,
-        cy: 119.5,
-        distortion: Distortion::THESIS,
-    };
-    StereoRig::parallel(cam, 0.40)
+    StereoRig::thesis(320, 240)
 }
 
 /// Deterministic pseudo-random numbers in [−1, 1).

@@ -12,7 +12,7 @@
 //! frame as PGM.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use navgate::camera::{CameraIntrinsics, Distortion, StereoRig};
+use navgate::camera::StereoRig;
 use navgate::sim::render::{metered_mean, next_exposure, RenderOptions, Renderer};
 use navgate::sim::scene::{BoxPrim, GroundPatch, Material, Scene, TextureId};
 use navgate::sim::texture::{Photos, Rng, TextureLibrary};
@@ -227,18 +227,9 @@ fn patch_albedo(
     }
 }
 
-/// The thesis rig (rig TOML contract values) at `scale` × 320x240.
+/// The thesis rig at `scale` × 320x240.
 fn rig(scale: f64) -> StereoRig {
-    let cam = CameraIntrinsics {
-        width: (320.0 * scale) as u32,
-        height: (240.0 * scale) as u32,
-        fx: 180.0 * scale,
-        fy: 180.0 * scale,
-        cx: 159.5 * scale + 0.5 * (scale - 1.0),
-        cy: 119.5 * scale + 0.5 * (scale - 1.0),
-        distortion: Distortion::THESIS,
-    };
-    StereoRig::parallel(cam, 0.40)
+    StereoRig::thesis((320.0 * scale) as u32, (240.0 * scale) as u32)
 }
 
 /// Camera 1.4 m up at `(east, north)` looking along yaw `ψ` (from east, counter-clockwise).

@@ -219,3 +219,29 @@ proptest! {
         prop_assert_eq!(rig_from_toml(&rig_to_toml(&rig)).expect("reads back"), rig);
     }
 }
+
+#[test]
+fn the_shipped_thesis_rigs_are_stereo_rig_thesis() {
+    for (text, (w, h)) in [
+        (
+            include_str!("../../config/rigs/thesis-320x240.toml"),
+            (320, 240),
+        ),
+        (
+            include_str!("../../config/rigs/thesis-640x480.toml"),
+            (640, 480),
+        ),
+    ] {
+        let shipped = rig_from_toml(text).expect("shipped rig parses");
+        let built = StereoRig::thesis(w, h);
+        for (a, b) in [(shipped.left, built.left), (shipped.right, built.right)] {
+            assert_eq!((a.width, a.height), (b.width, b.height));
+            for (x, y) in [(a.fx, b.fx), (a.fy, b.fy), (a.cx, b.cx), (a.cy, b.cy)] {
+                assert!((x - y).abs() < 1e-5, "{w}x{h}: {x} against {y}");
+            }
+            assert_eq!(a.distortion, b.distortion);
+        }
+        assert!((shipped.right_from_left_t - built.right_from_left_t).norm() < 1e-9);
+        assert!((shipped.right_from_left_r - built.right_from_left_r).norm() < 1e-9);
+    }
+}

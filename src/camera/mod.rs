@@ -172,7 +172,33 @@ pub struct StereoRig {
     pub right_from_left_t: Vector3<f64>,
 }
 
+impl CameraIntrinsics {
+    /// The thesis's camera at `width x height`: its distortion ([`Distortion::THESIS`]), the
+    /// principal point at the image centre and `fx = fy` giving a 100° horizontal field of view
+    /// (180.02 px at 320 wide; `config/rigs/thesis-320x240.toml` holds the same values).
+    pub fn thesis(width: u32, height: u32) -> Self {
+        let half_width_px = (f64::from(width) - 1.0) / 2.0;
+        let fx =
+            projection::focal_px_for_hfov(&Distortion::THESIS, half_width_px, 100f64.to_radians())
+                .expect("the thesis lens covers 100°");
+        Self {
+            width,
+            height,
+            fx,
+            fy: fx,
+            cx: half_width_px,
+            cy: (f64::from(height) - 1.0) / 2.0,
+            distortion: Distortion::THESIS,
+        }
+    }
+}
+
 impl StereoRig {
+    /// The thesis's rig: two [`CameraIntrinsics::thesis`] cameras 0.40 m apart, parallel.
+    pub fn thesis(width: u32, height: u32) -> Self {
+        Self::parallel(CameraIntrinsics::thesis(width, height), 0.40)
+    }
+
     /// Two identical, parallel cameras, the right one `baseline_m` to the right of the left:
     /// `R = I`, `T = (−baseline_m, 0, 0)`.
     pub fn parallel(camera: CameraIntrinsics, baseline_m: f64) -> Self {

@@ -6,29 +6,14 @@ use nalgebra::{SMatrix, SVector, Vector3};
 /// Thesis distortion (eq. 4.33-4.34 example values).
 pub const THESIS_DISTORTION: Distortion = Distortion::THESIS;
 
-/// One thesis camera at `width x height` with `fx = fy` from the ~100° field of view.
+/// One thesis camera at `width x height` ([`CameraIntrinsics::thesis`]).
 pub fn thesis_camera(width: u32, height: u32) -> CameraIntrinsics {
-    let half_width_px = (f64::from(width) - 1.0) / 2.0;
-    let fx = super::projection::focal_px_for_hfov(
-        &THESIS_DISTORTION,
-        half_width_px,
-        100f64.to_radians(),
-    )
-    .expect("the thesis lens covers 100°");
-    CameraIntrinsics {
-        width,
-        height,
-        fx,
-        fy: fx,
-        cx: half_width_px,
-        cy: (f64::from(height) - 1.0) / 2.0,
-        distortion: THESIS_DISTORTION,
-    }
+    CameraIntrinsics::thesis(width, height)
 }
 
 /// Thesis rig: identical cameras, `R = I`, right camera 0.40 m to the right (`T = (−0.4, 0, 0)`).
 pub fn thesis_rig(width: u32, height: u32) -> StereoRig {
-    StereoRig::parallel(thesis_camera(width, height), 0.40)
+    StereoRig::thesis(width, height)
 }
 
 /// A rig with a slightly rotated, offset right camera and different intrinsics, to exercise the

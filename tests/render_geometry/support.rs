@@ -1,7 +1,7 @@
 //! Scenes, rig and image helpers for the renderer's geometry tests.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
-use navgate::camera::{CameraIntrinsics, Distortion, StereoRig};
+use navgate::camera::StereoRig;
 use navgate::sim::render::RenderOptions;
 use navgate::sim::scene::{BoxPrim, GroundPatch, Material, Scene, Texture, TextureId};
 use navgate::sim::texture::{Photos, Rng, TextureLibrary};
@@ -18,18 +18,9 @@ pub fn exact(spp: u32) -> RenderOptions {
     }
 }
 
-/// The rig TOML contract's example: 320x240, f = 180 px, thesis distortion, 0.40 m baseline.
+/// The thesis rig at 320x240 (f = 180.02 px, thesis distortion, 0.40 m baseline).
 pub fn thesis_rig() -> StereoRig {
-    let cam = CameraIntrinsics {
-        width: 320,
-        height: 240,
-        fx: 180.0,
-        fy: 180.0,
-        cx: 159.5,
-        cy: 119.5,
-        distortion: Distortion::THESIS,
-    };
-    StereoRig::parallel(cam, 0.40)
+    StereoRig::thesis(320, 240)
 }
 
 /// Camera at `position` looking along yaw `ψ` (from east, counter-clockwise), level.
