@@ -121,6 +121,12 @@ pub fn parse_sentence(raw: RawSentence) -> Result<Sentence, BadSentence> {
         ));
     }
     let fields = body.get(6..).unwrap_or("");
+    if fields.split(',').any(is_float_syntax_not_nmea) {
+        return Err(field(
+            "a number field holds nan, inf or an exponent (not NMEA)",
+            &raw,
+        ));
+    }
     let parsed = match kind {
         SentenceKind::Gsa => parse_gsa(fields).map(Body::Gsa),
         SentenceKind::Gsv => parse_gsv(fields).map(Body::Gsv),
@@ -193,6 +199,24 @@ fn repaired(body: &str, kind: SentenceKind) -> Option<Result<Body, &'static str>
     }))
 }
 
+/// A field Rust's `f64` parser (and so the decoding crate) would take as a number although no
+/// receiver writes it: `nan`, `inf`, `infinity` (any case, signed) or a decimal with an
+/// exponent (`1e3`). They would carry NaN or ∞ into a fix (found by the fuzzer: a GGA altitude
+/// of `nan`). Letters that NMEA fields do hold (`N`, `E`, `M`, `A`, …) never match.
+fn is_float_syntax_not_nmea(field: &str) -> bool {
+    let t = field.strip_prefix(['-', '+']).unwrap_or(field);
+    let lower = t.to_ascii_lowercase();
+    if lower.starts_with("nan") || lower.starts_with("inf") {
+        return true;
+    }
+    let Some((mantissa, exponent)) = lower.split_once('e') else {
+        return false;
+    };
+    let exponent = exponent.strip_prefix(['-', '+']).unwrap_or(exponent);
+    let digits = |x: &str| !x.is_empty() && x.bytes().all(|b| b.is_ascii_digit() || b == b'.');
+    digits(mantissa) && mantissa.bytes().any(|b| b.is_ascii_digit()) && digits(exponent)
+}
+
 /// Rejects positions off the globe: the crate takes any minutes (`4860.5`, `48e9`, `nan`), and
 /// an impossible latitude would reach the navigator as a valid fix.
 fn check_position(body: Body) -> Result<Body, &'static str> {
@@ -212,13 +236,24 @@ fn check_position(body: Body) -> Result<Body, &'static str> {
     }
 }
 
+/// An NMEA number: optional sign, digits, optional `.` and digits (at least one digit). Rust's
+/// `f64` parser also takes `nan`, `inf` and exponents, which no receiver writes and which
+/// would carry a NaN or ∞ into a fix.
 fn opt_f64(s: &str) -> Result<Option<f64>, &'static str> {
     if s.is_empty() {
         return Ok(None);
     }
+    let digits = s.strip_prefix(['-', '+']).unwrap_or(s);
+    let (int, frac) = digits.split_once('.').unwrap_or((digits, ""));
+    let all_digits = |t: &str| t.bytes().all(|b| b.is_ascii_digit());
+    if !(all_digits(int) && all_digits(frac) && !(int.is_empty() && frac.is_empty())) {
+        return Err("a number field does not parse");
+    }
     s.parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
         .map(Some)
-        .map_err(|_| "a number field does not parse")
+        .ok_or("a number field does not parse")
 }
 
 /// `GSA,mode1,mode2,prn×12,pdop,hdop,vdop[,system id]`.
@@ -285,6 +320,31 @@ mod tests {
         let mut v: Vec<_> = f.push(format!("{line}\r\n").as_bytes()).collect();
         assert_eq!(v.len(), 1, "{line}");
         v.remove(0).and_then(parse_sentence)
+    }
+
+    #[test]
+    fn nan_inf_and_exponents_are_not_nmea_numbers() {
+        // Found by the fuzzer: Rust's f64 parser takes these, no receiver writes them.
+        for alt in [
+            "nan", "NaN", "inf", "-inf", "1e3", ".", "-", "+", "1.2.3", "0x10",
+        ] {
+            let line = format!("$GPGGA,193221.00,2037.72792,N,08704.08478,W,1,04,1.7,{alt},M,,,,");
+            match one(&line) {
+                Ok(Sentence {
+                    body: Body::Gga(g), ..
+                }) => assert!(
+                    g.altitude.is_none_or(|a| a.is_finite()),
+                    "{alt}: altitude {:?}",
+                    g.altitude
+                ),
+                Ok(other) => panic!("{alt}: {other:?}"),
+                Err(_) => {}
+            }
+        }
+        for ok in ["-30.40", "+12", "7.", ".5", "0"] {
+            let line = format!("$GPGGA,193221.00,2037.72792,N,08704.08478,W,1,04,1.7,{ok},M,,,,");
+            assert!(one(&line).is_ok(), "{ok}");
+        }
     }
 
     #[test]
