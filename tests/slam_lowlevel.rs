@@ -239,6 +239,10 @@ fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
     ] {
         assert!(json[key].is_number(), "{key}: {json}");
     }
+    // Σ NIS / Σ dof: on rendered frames the matches beat the assumed 0.5 px (0.3-0.5 on
+    // city-loop); far above 1 would mean the filter is over-confident.
+    let nis = json["nis_per_dof"].as_f64().expect("nis_per_dof");
+    assert!(nis > 0.05 && nis < 1.5, "nis_per_dof {nis}");
     let traj = std::fs::read_to_string(run.join("trajectory.csv")).expect("trajectory.csv");
     assert_eq!(
         traj.lines().next(),
