@@ -34,7 +34,7 @@ pub struct LowLevel {
     ekf: Ekf,
     tracks: Vec<Track>,
     t_prev_s: Option<f64>,
-    /// The last stacked update's report.
+    /// This frame's stacked update report (reset each step; only a usable frame updates).
     last_update: Option<crate::slam::UpdateReport>,
     rng: SplitMix64,
     frame: u64,
@@ -379,7 +379,7 @@ impl LowLevel {
             lost,
             frame_problem,
             times,
-            update: self.last_update.filter(|_| frame_problem.is_none()),
+            update: self.last_update,
         }
     }
 }
