@@ -6,6 +6,7 @@
 use crate::camera::{triangulate, StereoRig, Triangulated};
 use crate::vision::corners::min_eigenvalue_map;
 use crate::vision::patch::{search_points, Patch, SearchResult};
+use crate::vision::stereo_refine::{refine_stereo_match, RefineParams};
 use crate::vision::GrayImage;
 use nalgebra::Vector2;
 
@@ -50,6 +51,9 @@ pub struct InitParams {
     /// The best NSSD must be below this fraction of the best one more than
     /// [`UNIQUE_RADIUS_PX`] away (facades repeat: windows, bricks, railings).
     pub uniqueness: f32,
+    /// Refine the stereo match for the surface's slant
+    /// ([`crate::vision::stereo_refine`]); a match that does not fit is dropped.
+    pub stereo_refine: bool,
 }
 
 /// Candidates this close to the best (pixels, either axis) are its own correlation peak.
@@ -122,7 +126,12 @@ pub fn find_new_landmark(
             }
         }
     }
-    let m = unique_match(right, &patch_left, &candidates, p.max_nssd, p.uniqueness)?;
+    let mut m = unique_match(right, &patch_left, &candidates, p.max_nssd, p.uniqueness)?;
+    if p.stereo_refine {
+        let refined = refine_stereo_match(left, right, (x, y), m.px, &RefineParams::default())
+            .ok_or(InitFailure::NoStereoMatch)?;
+        m.px = refined.px_right;
+    }
     let triangulated =
         triangulate(rig, px_left, m.px).map_err(|_| InitFailure::BadTriangulation)?;
     let z = triangulated.p_left.z;

@@ -53,6 +53,7 @@ fn params() -> InitParams {
         max_nssd: 0.5,
         max_reprojection_px: 1.0,
         uniqueness: 0.6,
+        stereo_refine: false,
     }
 }
 
@@ -67,28 +68,36 @@ fn blobs(x: f64, y: f64) -> f64 {
     v
 }
 
+/// With and without the slant refinement (a fronto-parallel plane: it must not disturb it).
 #[test]
 fn a_feature_on_a_plane_triangulates_to_its_depth() {
     let rig = thesis_rig(320, 240);
     let depth = 8.0;
     let (left, right) = plane_pair(&rig, depth, blobs);
-    let mut found = 0;
-    for (x0, y0) in [(40, 30), (140, 60), (200, 110), (60, 120)] {
-        if let Ok(n) =
-            find_new_landmark(&rig, &left, &right, [x0, y0, x0 + 50, y0 + 100], &params())
-        {
-            found += 1;
-            // One pixel of disparity is z²/(f·b) of depth; the match is far better than that.
-            let one_px = depth * depth / (rig.left.fx * rig.baseline_m());
-            assert!(
-                (n.triangulated.p_left.z - depth).abs() < 0.25 * one_px,
-                "z = {} (one pixel = {one_px} m)",
-                n.triangulated.p_left.z
-            );
-            assert!(n.score < 0.2, "a clean stereo match: {}", n.score);
+    for stereo_refine in [false, true] {
+        let p = InitParams {
+            stereo_refine,
+            ..params()
+        };
+        let mut found = 0;
+        for (x0, y0) in [(40, 30), (140, 60), (200, 110), (60, 120)] {
+            if let Ok(n) = find_new_landmark(&rig, &left, &right, [x0, y0, x0 + 50, y0 + 100], &p) {
+                found += 1;
+                // One pixel of disparity is z²/(f·b) of depth; the match is far better than that.
+                let one_px = depth * depth / (rig.left.fx * rig.baseline_m());
+                assert!(
+                    (n.triangulated.p_left.z - depth).abs() < 0.25 * one_px,
+                    "refine {stereo_refine}: z = {} (one pixel = {one_px} m)",
+                    n.triangulated.p_left.z
+                );
+                assert!(n.score < 0.2, "a clean stereo match: {}", n.score);
+            }
         }
+        assert!(
+            found >= 3,
+            "refine {stereo_refine}: features in {found} of 4 windows"
+        );
     }
-    assert!(found >= 3, "features found in {found} of 4 windows");
 }
 
 #[test]

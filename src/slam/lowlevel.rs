@@ -276,6 +276,7 @@ impl LowLevel {
             max_nssd: cfg.max_nssd,
             max_reprojection_px: 1.5 * cfg.pixel_sigma,
             uniqueness: cfg.stereo_uniqueness,
+            stereo_refine: cfg.stereo_refine,
         };
         let mut added = 0;
         let mut taken: Vec<Vector2<f64>> = occupied.to_vec();

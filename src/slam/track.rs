@@ -11,6 +11,7 @@ use super::measurement::{
 use super::state::{LandmarkId, VehicleState, POSE_DIM};
 use crate::camera::{triangulate, StereoRig};
 use crate::vision::patch::{search_ellipse, Patch, SearchRegion, SearchResult};
+use crate::vision::stereo_refine::{refine_stereo_match, RefineParams};
 use crate::vision::warp::{warp_affine, warp_fronto_parallel, PatchSource};
 use crate::vision::GrayImage;
 use nalgebra::{
@@ -260,6 +261,12 @@ pub fn measure_visible(
                 return None;
             };
             found[1] = m_r.px + shift;
+            if cfg.stereo_refine && cfg.stereo == StereoMatch::Fresh {
+                let centre = (m_l.px.x.round() as i32, m_l.px.y.round() as i32);
+                let refined =
+                    refine_stereo_match(left, right, centre, m_r.px, &RefineParams::default())?;
+                found[1] = refined.right_of(shift);
+            }
             let tri = triangulate(rig, found[0], found[1]).ok()?;
             if tri.reprojection_rms_px > 1.5 * cfg.pixel_sigma {
                 return None;

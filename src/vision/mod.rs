@@ -4,6 +4,7 @@ pub mod corners;
 pub mod image;
 pub mod patch;
 pub mod search;
+pub mod stereo_refine;
 pub mod warp;
 
 pub use image::GrayImage;
