@@ -103,9 +103,8 @@ pub struct LowLevelConfig {
     /// `vision::stereo_refine`). Off by default: against ray-cast truth on the first 6000
     /// frames of `city-loop` it brings the median depth error of the measurements from −1.2 %
     /// to −0.1 % (mean −3.5 % to −1.3 %), and the estimate's path-length ratio from 0.972 to
-    /// 0.981, but the drift does not fall (whole loop 4.2 % against 4.0 %; without the
-    /// dashboard 2.8 % both; first 2000 frames 3.8 % against 2.5 %) and the replay's median
-    /// frame takes 0.4-0.9 ms more.
+    /// 0.981, but the drift does not fall (whole loop, median of seeds 1-4: 4.5 % against
+    /// 3.7 %) and the replay's median frame takes 0.4-0.9 ms more.
     pub stereo_refine: bool,
     /// σ of the no-side-slip pseudo-measurement on the vehicle-frame lateral velocity, m/s
     /// (beyond the thesis, see `slam::constraint`); 0 turns it off.
