@@ -26,6 +26,24 @@ pub enum PatchWarp {
     Affine,
 }
 
+/// The plane a new landmark's patches are assumed to lie on, for the patch transform.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum PatchPlane {
+    /// The thesis: facing the capturing camera (`Z = z₀`).
+    FrontoParallel,
+    /// Beyond the thesis: a landmark less than `ground_band_m` above the road lies on the road;
+    /// one more than `side_wall_deg` off the optical axis lies on a wall along the direction of
+    /// travel (city streets); any other faces the camera. See `slam::track::street_plane_normal`.
+    /// Not the default: on `city-loop` (seeds 1-8) it drifts 3.44 % (median; mean 3.64 %)
+    /// against 3.71 % (4.27 %), mean error 13.8 m against 19.5 m, but without the dashboard
+    /// (seeds 1-4) 3.91 % against 2.73 % with one run lost, and on the first 2000 frames 3.6 %
+    /// against 2.5 %; KITTI 06 frames 0-50 end 0.91 % against 1.20 %.
+    Street,
+}
+
 /// Where a tracked landmark's right-image match comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
@@ -106,6 +124,15 @@ pub struct LowLevelConfig {
     /// 0.981, but the drift does not fall (whole loop, median of seeds 1-4: 4.5 % against
     /// 3.7 %) and the replay's median frame takes 0.4-0.9 ms more.
     pub stereo_refine: bool,
+    /// The plane of new landmarks' patches (see [`PatchPlane`]).
+    pub patch_plane: PatchPlane,
+    /// Height of the left camera above the road, metres (for `patch_plane = street`).
+    pub camera_height_m: f64,
+    /// Landmarks less than this above the road are on the road, metres (`patch_plane = street`).
+    pub ground_band_m: f64,
+    /// Landmarks further than this off the optical axis (azimuth) are on a side wall, degrees
+    /// (`patch_plane = street`).
+    pub side_wall_deg: f64,
     /// σ of the no-side-slip pseudo-measurement on the vehicle-frame lateral velocity, m/s
     /// (beyond the thesis, see `slam::constraint`); 0 turns it off.
     pub side_slip_sigma_mps: f64,
@@ -158,6 +185,10 @@ impl Default for LowLevelConfig {
             warp: PatchWarp::FrontoParallel,
             stereo: StereoMatch::Fresh,
             stereo_refine: false,
+            patch_plane: PatchPlane::FrontoParallel,
+            camera_height_m: 1.4,
+            ground_band_m: 0.3,
+            side_wall_deg: 15.0,
             side_slip_sigma_mps: 0.05,
             velocity_turns_with_heading: true,
             first_estimate_jacobians: false,
@@ -222,11 +253,22 @@ impl LowLevelConfig {
             ("sigma_yaw_accel_radps2", self.sigma_yaw_accel_radps2),
             ("max_search_area_px", self.max_search_area_px),
             ("max_view_change_deg", self.max_view_change_deg),
+            ("camera_height_m", self.camera_height_m),
         ];
         for (key, v) in positive {
             if !(v > 0.0 && v.is_finite()) {
                 return bad(key, v.to_string(), "a positive number");
             }
+        }
+        if !(0.0..self.camera_height_m).contains(&self.ground_band_m) {
+            return bad(
+                "ground_band_m",
+                self.ground_band_m.to_string(),
+                "0 <= x < camera_height_m",
+            );
+        }
+        if !(0.0..90.0).contains(&self.side_wall_deg) {
+            return bad("side_wall_deg", self.side_wall_deg.to_string(), "0-90");
         }
         if !(0.0..=1.0).contains(&self.max_fail_ratio) {
             return bad("max_fail_ratio", self.max_fail_ratio.to_string(), "0-1");

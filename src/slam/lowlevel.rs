@@ -318,7 +318,7 @@ impl LowLevel {
                 left,
                 right,
                 &self.rig,
-                cfg.patch_size,
+                cfg,
             ));
             added += 1;
             visible += 1;

@@ -40,7 +40,9 @@ pub mod lowlevel;
 pub mod overlay;
 mod track;
 
-pub use config::{ConfigError, LowLevelConfig, MeasurementModel, PatchWarp, StereoMatch};
+pub use config::{
+    ConfigError, LowLevelConfig, MeasurementModel, PatchPlane, PatchWarp, StereoMatch,
+};
 pub use lowlevel::{
     FrameProblem, LandmarkStatus, LandmarkView, LocalEstimate, LowLevel, TaskTimes,
 };

@@ -1,7 +1,7 @@
 //! Per-landmark bookkeeping, selection (eq. 4.27-4.28) and measurement (eq. 4.44-4.57,
 //! 4.96-4.108) of the low level.
 
-use super::config::{LowLevelConfig, MeasurementModel, PatchWarp, StereoMatch};
+use super::config::{LowLevelConfig, MeasurementModel, PatchPlane, PatchWarp, StereoMatch};
 use super::ekf::Ekf;
 use super::ekf_update::{PixelMeasurement, PointMeasurement, UpdateReport};
 use super::init::NewLandmark;
@@ -44,14 +44,24 @@ impl Track {
         left: &GrayImage,
         right: &GrayImage,
         rig: &StereoRig,
-        patch_size: u32,
+        cfg: &LowLevelConfig,
     ) -> Self {
+        let patch_size = cfg.patch_size;
         let submap_from_capture = vehicle.submap_from_vehicle();
         let p_left = new.triangulated.p_left;
         let p_right = rig.right_from_left(&p_left);
         let capture = |img, cam, px, z| PatchSource::capture_subpixel(img, cam, px, patch_size, z);
-        let source_left = capture(left, &rig.left, new.px_left, p_left.z).ok();
-        let source_right = capture(right, &rig.right, new.px_right, p_right.z).ok();
+        let mut source_left = capture(left, &rig.left, new.px_left, p_left.z).ok();
+        let mut source_right = capture(right, &rig.right, new.px_right, p_right.z).ok();
+        if let Some(n) = street_plane_normal(cfg, &p_left) {
+            // A plane seen nearly edge-on is refused and the source stays fronto-parallel.
+            if let Some(s) = source_left.as_mut() {
+                s.set_plane_normal(&n);
+            }
+            if let Some(s) = source_right.as_mut() {
+                s.set_plane_normal(&(rig.right_from_left_r * n));
+            }
+        }
         Self {
             id,
             patch_left: new.patch_left,
@@ -76,6 +86,26 @@ impl Track {
         self.attempts >= min_attempts
             && f64::from(self.failures) > max_ratio * f64::from(self.attempts)
     }
+}
+
+/// The patch plane's normal for a landmark at `p_left` (left camera = vehicle frame: x right,
+/// y down, z forward) under [`PatchPlane::Street`]: the road `(0, −1, 0)` when the point is less
+/// than `ground_band_m` above it (`y > camera_height_m − ground_band_m`); a wall along the
+/// direction of travel `(−sign x, 0, 0)` when its azimuth `|atan2(x, z)|` exceeds
+/// `side_wall_deg`; `None` (fronto-parallel) otherwise and under [`PatchPlane::FrontoParallel`].
+///
+/// Why: a side facade seen obliquely does not expand uniformly as the vehicle approaches, so a
+/// fronto-parallel template slides outwards on it, more on the nearer side of the street; on
+/// `city-loop` that turned the heading by ~10° over the straights of three laps.
+pub fn street_plane_normal(cfg: &LowLevelConfig, p_left: &Vector3<f64>) -> Option<Vector3<f64>> {
+    if cfg.patch_plane != PatchPlane::Street {
+        return None;
+    }
+    if p_left.y > cfg.camera_height_m - cfg.ground_band_m {
+        return Some(Vector3::new(0.0, -1.0, 0.0));
+    }
+    (p_left.x.atan2(p_left.z).abs() > cfg.side_wall_deg.to_radians())
+        .then(|| Vector3::new(-p_left.x.signum(), 0.0, 0.0))
 }
 
 /// A selected landmark: its track index, predicted pixels `(uL, vL, uR, vR)`,
@@ -310,4 +340,47 @@ pub fn measure_visible(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn street_planes_put_the_road_walls_and_the_view_ahead_on_their_planes() {
+        let street = LowLevelConfig {
+            patch_plane: PatchPlane::Street,
+            ..LowLevelConfig::default()
+        };
+        let n = |x: f64, y: f64, z: f64| street_plane_normal(&street, &Vector3::new(x, y, z));
+        // 1.4 m below the camera, 10 m ahead: the road, whatever the azimuth.
+        assert_eq!(n(0.0, 1.4, 10.0), Some(Vector3::new(0.0, -1.0, 0.0)));
+        assert_eq!(n(-6.0, 1.2, 8.0), Some(Vector3::new(0.0, -1.0, 0.0)));
+        // A facade point 6 m to the right at 10 m (31° off axis), one 12 m to the left.
+        assert_eq!(n(6.0, -2.0, 10.0), Some(Vector3::new(-1.0, 0.0, 0.0)));
+        assert_eq!(n(-12.0, 0.0, 20.0), Some(Vector3::new(1.0, 0.0, 0.0)));
+        // Ahead (11° off axis) and 0.5 m above the road: fronto-parallel.
+        assert_eq!(n(4.0, 0.0, 20.0), None);
+        assert_eq!(n(0.0, 0.9, 10.0), None);
+        // The thesis's choice ignores all of it.
+        let thesis = LowLevelConfig::default();
+        assert_eq!(
+            street_plane_normal(&thesis, &Vector3::new(0.0, 1.4, 10.0)),
+            None
+        );
+    }
+
+    #[test]
+    fn a_bad_ground_band_or_wall_angle_names_its_key() {
+        let band = LowLevelConfig {
+            ground_band_m: 2.0,
+            ..LowLevelConfig::default()
+        };
+        assert_eq!(band.validate().map_err(|e| e.key), Err("ground_band_m"));
+        let wall = LowLevelConfig {
+            side_wall_deg: 95.0,
+            ..LowLevelConfig::default()
+        };
+        assert_eq!(wall.validate().map_err(|e| e.key), Err("side_wall_deg"));
+    }
 }

@@ -16,6 +16,11 @@
 //!   `A = ∂m/∂u = ∂π/∂q · R · z₀[I₂; 0] · (∂x_d/∂x_n)⁻¹ · K₂⁻¹`, and every output cell `d`
 //!   sampled bilinearly at `u₀ + A⁻¹·d` in the source window.
 //!
+//! Beyond the thesis, [`PatchSource::set_plane_normal`] replaces the fronto-parallel plane by
+//! any plane `m·P = 1` through the landmark: `P(u) = s·(x_n(u), 1)`, `s = 1/(m·(x_n, 1))`
+//! (fronto-parallel is `m = (0, 0, 1/z₀)`), and `∂P/∂x_n = s·[I₂; 0] + (x_n, 1)·(∂s/∂x_n)ᵀ`
+//! with `∂s/∂x_n = −s²·(m_x, m_y)` in `A`.
+//!
 //! The output patch is centred on `m(u₀)`, not on the caller's predicted pixel: a template
 //! centred elsewhere would shift the measured position by the difference.
 
@@ -56,6 +61,9 @@ pub struct PatchSource {
     /// `u₀` (the window centre, or the sub-pixel landmark within half a pixel of it) and `x_n(u₀)`.
     landmark_px: Vector2<f64>,
     landmark_xn: Vector2<f64>,
+    /// The patch plane `m·P = 1`, capture camera frame, 1/metres: `(0, 0, 1/z₀)` (fronto-parallel)
+    /// unless [`PatchSource::set_plane_normal`] gave a measured one.
+    plane_m: Vector3<f64>,
 }
 
 impl PatchSource {
@@ -110,6 +118,7 @@ impl PatchSource {
             xn,
             landmark_px: Vector2::new(f64::from(centre_x), f64::from(centre_y)),
             landmark_xn,
+            plane_m: Vector3::new(0.0, 0.0, 1.0 / depth_m),
         })
     }
 
@@ -143,6 +152,28 @@ impl PatchSource {
         Ok(src)
     }
 
+    /// Replaces the fronto-parallel plane by the plane with normal `normal` (capture camera
+    /// frame) through the landmark `P₀ = z₀·(x_n(u₀), 1)`: `m = n / (n·P₀)` (beyond the
+    /// thesis: the normal measured by stereo, see `vision::stereo_refine`). Refused (`false`,
+    /// plane unchanged) when the plane is seen within ~12° of edge-on, `|n̂·P̂₀| < 0.2`.
+    pub fn set_plane_normal(&mut self, normal: &Vector3<f64>) -> bool {
+        let p0 = Vector3::new(self.landmark_xn.x, self.landmark_xn.y, 1.0) * self.depth_m;
+        let n_dot = normal.dot(&p0);
+        if !(n_dot.abs() >= 0.2 * normal.norm() * p0.norm() && n_dot.is_finite()) {
+            return false;
+        }
+        self.plane_m = normal / n_dot;
+        true
+    }
+
+    /// `P(x_n) = s·(x_n, 1)`, `s = 1 / (m·(x_n, 1))`, on the patch plane; `None` behind the
+    /// camera or beyond ten times the landmark's depth.
+    fn point_on_plane(&self, xn: Vector2<f64>) -> Option<(Vector3<f64>, f64)> {
+        let ray = Vector3::new(xn.x, xn.y, 1.0);
+        let s = 1.0 / self.plane_m.dot(&ray);
+        (s > 0.0 && s < 10.0 * self.depth_m).then_some((ray * s, s))
+    }
+
     /// The captured (unwarped) patch.
     pub fn patch(&self) -> &Patch {
         &self.patch
@@ -174,7 +205,7 @@ impl PatchSource {
             return None;
         }
         let xn = self.xn[(row * self.window_size + col) as usize];
-        Some(Vector3::new(xn.x, xn.y, 1.0) * self.depth_m)
+        self.point_on_plane(xn).map(|(p, _)| p)
     }
 }
 
@@ -187,8 +218,8 @@ pub fn map_to_now(
     px_capture: Vector2<f64>,
 ) -> Option<Vector2<f64>> {
     let xn = cam.undistort_pixel(px_capture, 1e-6)?;
-    let p = Point3::new(xn.x, xn.y, 1.0) * src.depth_m;
-    cam.project(&(camera_now_from_camera_capture * p).coords)
+    let (p, _) = src.point_on_plane(xn)?;
+    cam.project(&(camera_now_from_camera_capture * Point3::from(p)).coords)
 }
 
 /// `m(u)` and `A = ∂m/∂u = ∂π/∂q · R · z₀[I₂; 0] · (∂x_d/∂x_n)⁻¹ · K₂⁻¹` (2x2), the affine map of
@@ -213,9 +244,13 @@ fn jacobian_at(
     t: &Vector3<f64>,
     xn: Vector2<f64>,
 ) -> Option<(Vector2<f64>, Matrix2<f64>)> {
-    let q = r * Vector3::new(xn.x, xn.y, 1.0) * src.depth_m + t;
+    let (p, s) = src.point_on_plane(xn)?;
+    let q = r * p + t;
     let (px_now, d_px_d_q) = cam.d_pixel_d_point(&q)?;
-    let d_p_d_xn = Matrix3x2::new(1.0, 0.0, 0.0, 1.0, 0.0, 0.0) * src.depth_m;
+    // ∂P/∂x_n = s·[I₂; 0] + (x_n, 1)·(∂s/∂x_n)ᵀ, ∂s/∂x_n = −s²·(m_x, m_y).
+    let ds = Vector2::new(src.plane_m.x, src.plane_m.y) * (-s * s);
+    let d_p_d_xn = Matrix3x2::new(1.0, 0.0, 0.0, 1.0, 0.0, 0.0) * s
+        + Vector3::new(xn.x, xn.y, 1.0) * ds.transpose();
     let k2_inv = Matrix2::from_diagonal(&Vector2::new(1.0 / cam.fx, 1.0 / cam.fy));
     let d_xn_d_px = cam.distortion.d_distorted_d_normalised(xn).try_inverse()? * k2_inv;
     Some((px_now, d_px_d_q * r * d_p_d_xn * d_xn_d_px))
@@ -246,7 +281,9 @@ pub fn warp_fronto_parallel(
         for dx in -reach_x..=reach_x {
             let k = ((dy + hw) * ws + dx + hw) as usize;
             let xn = src.xn[k];
-            let Some(u) = cam.project(&(r * Vector3::new(xn.x, xn.y, 1.0) * src.depth_m + t))
+            let Some(u) = src
+                .point_on_plane(xn)
+                .and_then(|(p, _)| cam.project(&(r * p + t)))
             else {
                 continue;
             };

@@ -210,8 +210,21 @@ fn affine_map_matches_finite_differences_of_the_plane_induced_map() {
             UnitQuaternion::from_euler_angles(0.1, -0.15, 0.05),
         ),
     ];
-    for (x, y) in [(160, 120), (40, 30), (290, 210), (100, 200)] {
-        let src = PatchSource::capture(&img, &cam, x, y, SIZE, 7.0).expect("fits");
+    // The fronto-parallel plane, and planes tilted about each axis (a facade seen obliquely,
+    // the road seen from above it).
+    let normals = [
+        None,
+        Some(Vector3::new(0.35, 0.0, -0.94)),
+        Some(Vector3::new(0.0, -0.35, -0.94)),
+    ];
+    for ((x, y), normal) in [(160, 120), (40, 30), (290, 210), (100, 200)]
+        .into_iter()
+        .flat_map(|c| normals.iter().map(move |n| (c, n)))
+    {
+        let mut src = PatchSource::capture(&img, &cam, x, y, SIZE, 7.0).expect("fits");
+        if let Some(n) = normal {
+            assert!(src.set_plane_normal(n), "({x},{y}) {n:?} is not edge-on");
+        }
         for iso in &poses {
             for off in [Vector2::zeros(), Vector2::new(3.5, -2.25)] {
                 let u = Vector2::new(f64::from(x), f64::from(y)) + off;
@@ -221,9 +234,28 @@ fn affine_map_matches_finite_differences_of_the_plane_induced_map() {
                 let f = |v: &Vector2<f64>| map_to_now(&src, &cam, iso, *v).expect("projects");
                 let numeric = numeric_jacobian(f, &u, 0.5);
                 let err = relative_error(&a, &numeric);
-                assert!(err < 1e-6, "({x},{y}) {iso:?}: {err:e}");
+                assert!(err < 1e-6, "({x},{y}) {normal:?} {iso:?}: {err:e}");
             }
         }
+    }
+}
+
+#[test]
+fn a_plane_seen_edge_on_is_refused_and_a_fronto_normal_changes_nothing() {
+    let cam = thesis_camera(320, 240);
+    let img = GrayImage::new(320, 240, 100);
+    let mut src = PatchSource::capture(&img, &cam, 160, 120, SIZE, 7.0).expect("fits");
+    let before = src.clone();
+    // The optical axis lies in the plane x = 0.
+    assert!(!src.set_plane_normal(&Vector3::new(1.0, 0.0, 0.0)));
+    assert_eq!(src, before);
+    assert!(src.set_plane_normal(&Vector3::new(0.0, 0.0, -2.0)));
+    for (col, row) in [(0, 0), (11, 11), (22, 3)] {
+        let (a, b) = (
+            src.point_capture_m(col, row),
+            before.point_capture_m(col, row),
+        );
+        assert!((a.expect("on plane") - b.expect("on plane")).norm() < 1e-12);
     }
 }
 
