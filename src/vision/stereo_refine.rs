@@ -12,8 +12,9 @@
 //! `w(i, j) = c + (dx + (1 + a)·i + b·j, dy + j)` with a gain and offset on the template,
 //! `r(i, j) = R(w(i, j)) − g·T(i, j) − o`. `a = −∂d/∂u`, `b = −∂d/∂v` are the plane's
 //! disparity gradients; `c + (dx, dy)` is the right-image point of the patch centre. The
-//! Jacobian uses the template's gradient in place of the warped right image's (exact at the
-//! solution, where `R∘w ≈ g·T + o`), so it and the Hessian's geometric part are computed once.
+//! Jacobian uses the template's gradient, scaled by `g`, in place of the warped right image's
+//! (the same at the solution, where `R∘w ≈ g·T + o`), so image gradients are computed once and
+//! each iteration samples the right image once per pixel.
 
 use super::GrayImage;
 use nalgebra::{SMatrix, SVector, Vector2};
