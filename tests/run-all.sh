@@ -8,6 +8,7 @@ need_pkgs=()
 command -v gpsd >/dev/null 2>&1 || need_pkgs+=(gpsd)
 command -v gpspipe >/dev/null 2>&1 || need_pkgs+=(gpsd-clients)
 command -v socat >/dev/null 2>&1 || need_pkgs+=(socat)
+command -v shellcheck >/dev/null 2>&1 || need_pkgs+=(shellcheck)
 if [ ${#need_pkgs[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     echo "== installing ${need_pkgs[*]}"
@@ -37,6 +38,22 @@ if [ -d ../shared/data/nmea_gpsd/logs ]; then
 else
   echo "SKIPPED: ../shared/data/nmea_gpsd/logs not present"
 fi
+
+echo "== tools: shellcheck, drift over seeds on a 20 s rendered drive"
+if command -v shellcheck >/dev/null 2>&1; then
+  shellcheck tools/*.sh tests/run-all.sh
+else
+  echo "SKIPPED: shellcheck not installed"
+fi
+seeds_ds=$(mktemp -d)
+cargo run --release --quiet -- sim --scenario city-loop --seconds 20 --out "$seeds_ds/ds" | tail -n 1
+seeds_json=$(tools/drift-seeds.sh "$seeds_ds/ds" --seeds "1 2" | tail -n 1)
+echo "$seeds_json"
+rm -rf "$seeds_ds"
+case $seeds_json in
+  *'"failed":0,"median_drift_pct":'[0-9]*) ;;
+  *) echo "tools/drift-seeds.sh: no median drift"; exit 1 ;;
+esac
 
 echo "== fuzz smoke"
 if [ -x fuzz/smoke.sh ]; then
