@@ -20,16 +20,15 @@ pub enum MeasurementModel {
 pub enum PatchWarp {
     /// The patch as captured.
     None,
-    /// The thesis: every pixel reprojected from a fronto-parallel plane, holes filled.
+    /// The thesis: every pixel reprojected from the patch plane (fronto-parallel unless
+    /// `patch_plane` says otherwise), holes filled.
     FrontoParallel,
     /// Thesis future work (b): the plane's local affine map, bilinear resampling.
     Affine,
 }
 
 /// The plane a new landmark's patches are assumed to lie on, for the patch transform.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize, clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum PatchPlane {
     /// The thesis: facing the capturing camera (`Z = z₀`).
@@ -39,7 +38,7 @@ pub enum PatchPlane {
     /// travel (city streets); any other faces the camera. See `slam::track::street_plane_normal`.
     /// Not the default: on `city-loop` (seeds 1-8) it drifts 3.44 % (median; mean 3.64 %)
     /// against 3.71 % (4.27 %), mean error 13.8 m against 19.5 m, but without the dashboard
-    /// (seeds 1-4) 3.91 % against 2.73 % with one run lost, and on the first 2000 frames 3.6 %
+    /// (seeds 1-8) 4.29 % against 3.80 % with one run lost, and on the first 2000 frames 3.6 %
     /// against 2.5 %; KITTI 06 frames 0-50 end 0.91 % against 1.20 %.
     Street,
 }

@@ -256,7 +256,8 @@ fn jacobian_at(
     Some((px_now, d_px_d_q * r * d_p_d_xn * d_xn_d_px))
 }
 
-/// The thesis's patch transform (§4.8.4): forward-maps the source pixels (those whose affine
+/// The thesis's patch transform (§4.8.4), from the source's plane (fronto-parallel unless
+/// [`PatchSource::set_plane_normal`] set another): forward-maps the source pixels (those whose affine
 /// image can reach the `size × size` output, plus 2.5 px) and fills holes with the nearest filled
 /// cell. Every output value is a copy of a source pixel. `None` if the centre does not project,
 /// `A` is singular, or fewer than [`MIN_FILLED_FRACTION`] of the cells are hit.
