@@ -25,6 +25,7 @@ pub mod projection;
 #[cfg(test)]
 pub(crate) mod testutil;
 pub mod triangulate;
+pub mod undistort_map;
 
 pub use calib_formats::{
     euroc_rig_from_sensor_yaml, kitti_rig_from_calib, opencv_rig_from_yaml, rig_from_toml,
