@@ -5,6 +5,10 @@ pub mod image;
 pub mod patch;
 pub mod search;
 pub mod stereo_refine;
+pub mod track_refine;
 pub mod warp;
 
 pub use image::GrayImage;
+
+#[cfg(test)]
+pub(crate) mod testutil;

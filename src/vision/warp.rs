@@ -199,6 +199,24 @@ impl PatchSource {
         self.window_size
     }
 
+    /// Undistorted normalised coordinates `x_n` of source window pixel `(col, row)`.
+    pub fn window_xn(&self, col: u32, row: u32) -> Option<Vector2<f64>> {
+        (col < self.window_size && row < self.window_size)
+            .then(|| self.xn[(row * self.window_size + col) as usize])
+    }
+
+    /// The patch plane `m` (`m·P = 1`, capture camera frame, 1/metres) and `x_n(u₀)`.
+    pub fn plane(&self) -> (Vector3<f64>, Vector2<f64>) {
+        (self.plane_m, self.landmark_xn)
+    }
+
+    /// Grey level of source window pixel `(col, row)` (capture image pixel
+    /// `centre_px − window_size/2 + (col, row)`).
+    pub fn window_value(&self, col: u32, row: u32) -> Option<f32> {
+        (col < self.window_size && row < self.window_size)
+            .then(|| self.window[(row * self.window_size + col) as usize])
+    }
+
     /// `P = z₀·(x_n, 1)` of window pixel `(col, row)`, capture camera frame, metres.
     pub fn point_capture_m(&self, col: u32, row: u32) -> Option<Vector3<f64>> {
         if col >= self.window_size || row >= self.window_size {
