@@ -4,6 +4,7 @@ pub mod corners;
 pub mod image;
 pub mod patch;
 pub mod search;
+pub mod stereo_plane;
 pub mod stereo_refine;
 pub mod track_refine;
 pub mod warp;
