@@ -75,34 +75,58 @@ fn assert_sane(e: &LocalEstimate, slam: &LowLevel) {
 fn tracks_a_rendered_street_drive() {
     let dir = dataset("city-loop", "12");
     let (src, frames, gt) = load(&dir);
-    let mut slam = LowLevel::new(*src.rig(), LowLevelConfig::default(), src.dashboard_rows());
-    let mut last = None;
-    let mut measured = 0usize;
-    for f in &frames {
-        let e = slam.step(&f.left, &f.right, f.t.as_secs_f64());
-        assert_sane(&e, &slam);
-        assert!(!e.lost || e.frame < 5, "lost at frame {}", e.frame);
-        measured += e.measured;
-        last = Some(e);
+    // The thesis's matching and the two plane-fitting options.
+    let configs = [
+        ("default", LowLevelConfig::default()),
+        (
+            "track_refine",
+            LowLevelConfig {
+                track_refine: true,
+                ..LowLevelConfig::default()
+            },
+        ),
+        (
+            "stereo_plane",
+            LowLevelConfig {
+                stereo_plane: true,
+                ..LowLevelConfig::default()
+            },
+        ),
+    ];
+    for (name, cfg) in configs {
+        let mut slam = LowLevel::new(*src.rig(), cfg, src.dashboard_rows());
+        let mut last = None;
+        let mut measured = 0usize;
+        for f in &frames {
+            let e = slam.step(&f.left, &f.right, f.t.as_secs_f64());
+            assert_sane(&e, &slam);
+            assert!(!e.lost || e.frame < 5, "{name}: lost at frame {}", e.frame);
+            measured += e.measured;
+            last = Some(e);
+        }
+        let last = last.expect("frames");
+        let end = gt.poses().last().expect("truth");
+        assert!((end.t_s - last.t_s).abs() < 1e-3, "same end time");
+        let truth = [end.east_m, end.north_m];
+        let est = enu(&gt, &last);
+        let err = (est[0] - truth[0]).hypot(est[1] - truth[1]);
+        let dist = gt.total_distance_m();
+        println!("{name}: estimate {est:?}, truth {truth:?}");
+        println!(
+            "{name}: 12 s: {dist:.1} m driven, end error {err:.3} m ({:.2} %), {:.1} measured per frame",
+            100.0 * err / dist,
+            measured as f64 / frames.len() as f64
+        );
+        assert!(dist > 20.0, "the car moves: {dist} m");
+        // A regression guard, not the target: 5.1 % when written (default), nearly all of it a
+        // 5 % short scale while accelerating from rest (not the motion model's lag: σ_a = 2, 4
+        // and 8 m/s² give the same). The accuracy target is measured on the whole loop with
+        // `navgate eval`.
+        assert!(
+            err < 0.06 * dist + 0.3,
+            "{name}: end error {err} m over {dist} m"
+        );
     }
-    let last = last.expect("frames");
-    let end = gt.poses().last().expect("truth");
-    assert!((end.t_s - last.t_s).abs() < 1e-3, "same end time");
-    let truth = [end.east_m, end.north_m];
-    let est = enu(&gt, &last);
-    let err = (est[0] - truth[0]).hypot(est[1] - truth[1]);
-    let dist = gt.total_distance_m();
-    println!("estimate {est:?}, truth {truth:?}");
-    println!(
-        "12 s: {dist:.1} m driven, end error {err:.3} m ({:.2} %), {:.1} measured per frame",
-        100.0 * err / dist,
-        measured as f64 / frames.len() as f64
-    );
-    assert!(dist > 20.0, "the car moves: {dist} m");
-    // A regression guard, not the target: 5.1 % when written, nearly all of it a 5 % short
-    // scale while accelerating from rest (not the motion model's lag: σ_a = 2, 4 and 8 m/s²
-    // give the same). The accuracy target is measured on the whole loop with `navgate eval`.
-    assert!(err < 0.06 * dist + 0.3, "end error {err} m over {dist} m");
 }
 
 #[test]

@@ -123,6 +123,21 @@ pub struct LowLevelConfig {
     /// 0.981, but the drift does not fall (whole loop, median of seeds 1-4: 4.5 % against
     /// 3.7 %) and the replay's median frame takes 0.4-0.9 ms more.
     pub stereo_refine: bool,
+    /// Fit each stereo match (new landmarks and `stereo = fresh` tracks) through a plane
+    /// between the left and right images (beyond the thesis, see `vision::stereo_plane`); a new
+    /// landmark whose fit fails is dropped, a track's keeps the rigid match. Off by default:
+    /// against ray-cast truth on the first 3000 frames of `city-loop` the mean disparity error
+    /// falls from +0.12 to +0.035 px (road landmarks +0.63 to +0.30 px), but the whole loop
+    /// drifts more (seeds 1-8 median 4.71 % against 3.71 %) and the replay's median frame takes
+    /// 3.1 ms against 0.8 ms.
+    pub stereo_plane: bool,
+    /// Refine each left match by fitting the patch as captured through its plane, the plane
+    /// fitted too (beyond the thesis, see `vision::track_refine`); a fit that fails or moves the
+    /// match more than 0.5 px keeps the search's match. Off by default: against ray-cast truth
+    /// on the first 3000 frames of `city-loop` the left matches' median error falls from 0.31
+    /// to 0.11 px, but the whole loop does not drift less (seeds 1-8 median 4.08 % against
+    /// 3.71 %; mean error 17.4 m against 19.5 m) and the median frame takes 2.3 ms against 0.8.
+    pub track_refine: bool,
     /// The plane of new landmarks' patches (see [`PatchPlane`]).
     pub patch_plane: PatchPlane,
     /// Height of the left camera above the road, metres (for `patch_plane = street`).
@@ -184,6 +199,8 @@ impl Default for LowLevelConfig {
             warp: PatchWarp::FrontoParallel,
             stereo: StereoMatch::Fresh,
             stereo_refine: false,
+            stereo_plane: false,
+            track_refine: false,
             patch_plane: PatchPlane::FrontoParallel,
             camera_height_m: 1.4,
             ground_band_m: 0.3,

@@ -3,12 +3,14 @@
 //! curve restricted to the depths of interest (eq. 4.65-4.70), and the triangulated point
 //! (eq. 4.75-4.84).
 
+use crate::camera::undistort_map::UndistortMap;
 use crate::camera::{triangulate, StereoRig, Triangulated};
 use crate::vision::corners::min_eigenvalue_map;
 use crate::vision::patch::{search_points, Patch, SearchResult};
+use crate::vision::stereo_plane::{fit_stereo_plane, StereoPlaneParams};
 use crate::vision::stereo_refine::{refine_stereo_match, RefineParams};
 use crate::vision::GrayImage;
-use nalgebra::Vector2;
+use nalgebra::{Vector2, Vector3};
 
 /// A landmark candidate seen in both images.
 #[derive(Debug, Clone)]
@@ -54,6 +56,50 @@ pub struct InitParams {
     /// Refine the stereo match for the surface's slant
     /// ([`crate::vision::stereo_refine`]); a match that does not fit is dropped.
     pub stereo_refine: bool,
+    /// Fit the stereo match through a plane ([`crate::vision::stereo_plane`]); needs the left
+    /// camera's [`UndistortMap`]. A fit that fails drops the candidate.
+    pub stereo_plane: bool,
+    /// Height of the left camera above the road and the band above it taken as road, metres
+    /// (the plane fit starts on the road there, fronto-parallel elsewhere).
+    pub camera_height_m: f64,
+    pub ground_band_m: f64,
+}
+
+/// The right pixel of the left pixel `px_left` from the plane fitted around its nearest integer
+/// pixel `centre`, whose rigid match is `rigid_right`: the fit starts at the rigid match's
+/// depth, on the road when the point is within `ground_band_m` of it (a road patch is too steep
+/// for a fronto-parallel start), facing the camera otherwise.
+#[allow(clippy::too_many_arguments)]
+pub fn plane_stereo(
+    rig: &StereoRig,
+    xn_left: &UndistortMap,
+    left: &GrayImage,
+    right: &GrayImage,
+    centre: (i32, i32),
+    rigid_right: Vector2<f64>,
+    px_left: Vector2<f64>,
+    camera_height_m: f64,
+    ground_band_m: f64,
+) -> Option<Vector2<f64>> {
+    let c = Vector2::new(f64::from(centre.0), f64::from(centre.1));
+    let p = triangulate(rig, c, rigid_right).ok()?.p_left;
+    let n = if p.y > camera_height_m - ground_band_m {
+        Vector3::new(0.0, -1.0, 0.0)
+    } else {
+        Vector3::z()
+    };
+    let m0 = n / n.dot(&p);
+    let fit = fit_stereo_plane(
+        rig,
+        left,
+        right,
+        centre,
+        |x, y| xn_left.at(x, y),
+        m0,
+        &StereoPlaneParams::default(),
+    )?;
+    let xn = rig.left.undistort_pixel(px_left, 1e-6)?;
+    fit.right_of(rig, xn)
 }
 
 /// Candidates this close to the best (pixels, either axis) are its own correlation peak.
@@ -105,6 +151,7 @@ pub fn find_new_landmark(
     right: &GrayImage,
     window: [u32; 4],
     p: &InitParams,
+    xn_left: Option<&UndistortMap>,
 ) -> Result<NewLandmark, InitFailure> {
     let (x, y) = best_feature(left, window, p.patch_size / 2, p.min_eigenvalue_sum)
         .ok_or(InitFailure::NoFeature)?;
@@ -131,6 +178,20 @@ pub fn find_new_landmark(
         let refined = refine_stereo_match(left, right, (x, y), m.px, &RefineParams::default())
             .ok_or(InitFailure::NoStereoMatch)?;
         m.px = refined.px_right;
+    }
+    if let (true, Some(xn_left)) = (p.stereo_plane, xn_left) {
+        m.px = plane_stereo(
+            rig,
+            xn_left,
+            left,
+            right,
+            (x, y),
+            m.px,
+            px_left,
+            p.camera_height_m,
+            p.ground_band_m,
+        )
+        .ok_or(InitFailure::NoStereoMatch)?;
     }
     let triangulated =
         triangulate(rig, px_left, m.px).map_err(|_| InitFailure::BadTriangulation)?;

@@ -54,6 +54,9 @@ fn params() -> InitParams {
         max_reprojection_px: 1.0,
         uniqueness: 0.6,
         stereo_refine: false,
+        stereo_plane: false,
+        camera_height_m: 1.4,
+        ground_band_m: 0.3,
     }
 }
 
@@ -68,35 +71,37 @@ fn blobs(x: f64, y: f64) -> f64 {
     v
 }
 
-/// With and without the slant refinement (a fronto-parallel plane: it must not disturb it).
+/// With and without the slant refinement and the stereo plane fit (a fronto-parallel plane:
+/// they must not disturb it).
 #[test]
 fn a_feature_on_a_plane_triangulates_to_its_depth() {
     let rig = thesis_rig(320, 240);
+    let xn_left = crate::camera::undistort_map::UndistortMap::new(&rig.left);
     let depth = 8.0;
     let (left, right) = plane_pair(&rig, depth, blobs);
-    for stereo_refine in [false, true] {
+    for (stereo_refine, stereo_plane) in [(false, false), (true, false), (false, true)] {
         let p = InitParams {
             stereo_refine,
+            stereo_plane,
             ..params()
         };
+        let case = format!("refine {stereo_refine}, plane {stereo_plane}");
         let mut found = 0;
         for (x0, y0) in [(40, 30), (140, 60), (200, 110), (60, 120)] {
-            if let Ok(n) = find_new_landmark(&rig, &left, &right, [x0, y0, x0 + 50, y0 + 100], &p) {
+            let window = [x0, y0, x0 + 50, y0 + 100];
+            if let Ok(n) = find_new_landmark(&rig, &left, &right, window, &p, Some(&xn_left)) {
                 found += 1;
                 // One pixel of disparity is z²/(f·b) of depth; the match is far better than that.
                 let one_px = depth * depth / (rig.left.fx * rig.baseline_m());
                 assert!(
                     (n.triangulated.p_left.z - depth).abs() < 0.25 * one_px,
-                    "refine {stereo_refine}: z = {} (one pixel = {one_px} m)",
+                    "{case}: z = {} (one pixel = {one_px} m)",
                     n.triangulated.p_left.z
                 );
                 assert!(n.score < 0.2, "a clean stereo match: {}", n.score);
             }
         }
-        assert!(
-            found >= 3,
-            "refine {stereo_refine}: features in {found} of 4 windows"
-        );
+        assert!(found >= 3, "{case}: features in {found} of 4 windows");
     }
 }
 
@@ -108,7 +113,7 @@ fn repeated_texture_is_refused_as_ambiguous() {
         128.0 + 100.0 * (x * std::f64::consts::TAU / 0.25).sin() + 20.0 * (y * 9.0).sin()
     };
     let (left, right) = plane_pair(&rig, 8.0, stripes);
-    let r = find_new_landmark(&rig, &left, &right, [130, 70, 180, 170], &params());
+    let r = find_new_landmark(&rig, &left, &right, [130, 70, 180, 170], &params(), None);
     assert!(
         matches!(r, Err(InitFailure::Ambiguous) | Err(InitFailure::NoFeature)),
         "{:?}",
@@ -120,6 +125,6 @@ fn repeated_texture_is_refused_as_ambiguous() {
 fn a_flat_image_has_no_feature() {
     let rig = thesis_rig(320, 240);
     let flat = GrayImage::new(320, 240, 90);
-    let r = find_new_landmark(&rig, &flat, &flat, [100, 50, 150, 150], &params());
+    let r = find_new_landmark(&rig, &flat, &flat, [100, 50, 150, 150], &params(), None);
     assert_eq!(r.err(), Some(InitFailure::NoFeature));
 }

@@ -19,6 +19,7 @@ use super::init::{find_new_landmark, InitParams};
 use super::motion::MotionNoise;
 use super::state::{yaw_rad, VehicleState, VEHICLE_DIM};
 use super::track::{measure_visible, select, Track, Visible};
+use crate::camera::undistort_map::UndistortMap;
 use crate::camera::StereoRig;
 use crate::rng::SplitMix64;
 use crate::vision::GrayImage;
@@ -40,6 +41,8 @@ pub struct LowLevel {
     frame: u64,
     frames_short: u32,
     ever_initialised: bool,
+    /// `x_n` of every left pixel, for the stereo plane fit.
+    xn_left: UndistortMap,
 }
 
 fn ms_since(t: Instant) -> f64 {
@@ -62,6 +65,7 @@ impl LowLevel {
         ekf.set_velocity_turns_with_heading(cfg.velocity_turns_with_heading);
         ekf.set_first_estimate_jacobians(cfg.first_estimate_jacobians);
         Self {
+            xn_left: UndistortMap::new(&rig.left),
             rig,
             noise,
             dashboard_rows,
@@ -134,6 +138,7 @@ impl LowLevel {
             let t = Instant::now();
             let outcome = measure_visible(
                 &self.rig,
+                &self.xn_left,
                 &self.cfg,
                 &self.ekf,
                 &self.tracks,
@@ -277,6 +282,9 @@ impl LowLevel {
             max_reprojection_px: 1.5 * cfg.pixel_sigma,
             uniqueness: cfg.stereo_uniqueness,
             stereo_refine: cfg.stereo_refine,
+            stereo_plane: cfg.stereo_plane,
+            camera_height_m: cfg.camera_height_m,
+            ground_band_m: cfg.ground_band_m,
         };
         let mut added = 0;
         let mut taken: Vec<Vector2<f64>> = occupied.to_vec();
@@ -301,7 +309,9 @@ impl LowLevel {
             if taken.iter().any(holds) {
                 continue;
             }
-            let Ok(new) = find_new_landmark(&self.rig, left, right, window, &params) else {
+            let Ok(new) =
+                find_new_landmark(&self.rig, left, right, window, &params, Some(&self.xn_left))
+            else {
                 continue;
             };
             let r = new.triangulated.covariance(cfg.pixel_sigma);

@@ -4,14 +4,16 @@
 use super::config::{LowLevelConfig, MeasurementModel, PatchPlane, PatchWarp, StereoMatch};
 use super::ekf::Ekf;
 use super::ekf_update::{PixelMeasurement, PointMeasurement, UpdateReport};
-use super::init::NewLandmark;
+use super::init::{plane_stereo, NewLandmark};
 use super::measurement::{
     d_h_d_landmark, d_h_d_pose, landmark_in_vehicle, triangulation_covariance_at,
 };
 use super::state::{LandmarkId, VehicleState, POSE_DIM};
+use crate::camera::undistort_map::UndistortMap;
 use crate::camera::{triangulate, StereoRig};
 use crate::vision::patch::{search_ellipse, Patch, SearchRegion, SearchResult};
 use crate::vision::stereo_refine::{refine_stereo_match, RefineParams};
+use crate::vision::track_refine::{refine_track_match, TrackRefineParams};
 use crate::vision::warp::{warp_affine, warp_fronto_parallel, PatchSource};
 use crate::vision::GrayImage;
 use nalgebra::{
@@ -190,6 +192,26 @@ impl Outcome {
     }
 }
 
+/// The current camera from the capturing one (left or right camera of the rig).
+fn camera_now_from_capture(
+    rig: &StereoRig,
+    track: &Track,
+    vehicle_now: &Isometry3<f64>,
+    right: bool,
+) -> Isometry3<f64> {
+    let left_now_from_capture = vehicle_now.inverse() * track.submap_from_capture;
+    if right {
+        let r = nalgebra::Rotation3::from_matrix_unchecked(rig.right_from_left_r);
+        let right_from_left = Isometry3::from_parts(
+            nalgebra::Translation3::from(rig.right_from_left_t),
+            nalgebra::UnitQuaternion::from_rotation_matrix(&r),
+        );
+        right_from_left * left_now_from_capture * right_from_left.inverse()
+    } else {
+        left_now_from_capture
+    }
+}
+
 /// The stored patch of `track` as it should look from the current pose (§4.8.4).
 fn template(
     cfg: &LowLevelConfig,
@@ -206,17 +228,7 @@ fn template(
     let Some(source) = source else {
         return Some(stored.clone());
     };
-    let left_now_from_capture = vehicle_now.inverse() * track.submap_from_capture;
-    let now_from_capture = if right {
-        let r = nalgebra::Rotation3::from_matrix_unchecked(rig.right_from_left_r);
-        let right_from_left = Isometry3::from_parts(
-            nalgebra::Translation3::from(rig.right_from_left_t),
-            nalgebra::UnitQuaternion::from_rotation_matrix(&r),
-        );
-        right_from_left * left_now_from_capture * right_from_left.inverse()
-    } else {
-        left_now_from_capture
-    };
+    let now_from_capture = camera_now_from_capture(rig, track, vehicle_now, right);
     match cfg.warp {
         PatchWarp::None => Some(stored.clone()),
         PatchWarp::FrontoParallel => {
@@ -229,8 +241,10 @@ fn template(
 /// Searches every visible landmark in both images inside its `search_sigma` ellipse
 /// (`P_U = J·(H·P·Hᵀ)·Jᵀ + σ²·I` per image, eq. 4.44-4.49), triangulates matches
 /// (eq. 4.96-4.108) and prepares the measurement of the configured model.
+#[allow(clippy::too_many_arguments)]
 pub fn measure_visible(
     rig: &StereoRig,
+    xn_left: &UndistortMap,
     cfg: &LowLevelConfig,
     ekf: &Ekf,
     tracks: &[Track],
@@ -263,9 +277,19 @@ pub fn measure_visible(
                 return None;
             }
             let tpl = template(cfg, rig, track, &pose_now, false)?;
-            let SearchResult::Found(m_l) = search_ellipse(left, &tpl, &region, cfg.max_nssd) else {
+            let SearchResult::Found(mut m_l) = search_ellipse(left, &tpl, &region, cfg.max_nssd)
+            else {
                 return None;
             };
+            if let (true, Some(src)) = (cfg.track_refine, track.source_left.as_ref()) {
+                let now_from_capture = camera_now_from_capture(rig, track, &pose_now, false);
+                let params = TrackRefineParams::default();
+                if let Some(r) =
+                    refine_track_match(src, &rig.left, &now_from_capture, left, m_l.px, &params)
+                {
+                    m_l.px = r.px;
+                }
+            }
             found[0] = m_l.px;
             // Right: the ellipse conditioned on the left match,
             // `û_R + S_RL·S_LL⁻¹·(u_L − û_L)`, `S_RR − S_RL·S_LL⁻¹·S_LR` (mostly the depth
@@ -291,6 +315,23 @@ pub fn measure_visible(
                 return None;
             };
             found[1] = m_r.px + shift;
+            if cfg.stereo_plane && cfg.stereo == StereoMatch::Fresh {
+                let centre = (m_l.px.x.round() as i32, m_l.px.y.round() as i32);
+                // A fit that fails keeps the rigid match.
+                if let Some(px) = plane_stereo(
+                    rig,
+                    xn_left,
+                    left,
+                    right,
+                    centre,
+                    m_r.px,
+                    m_l.px,
+                    cfg.camera_height_m,
+                    cfg.ground_band_m,
+                ) {
+                    found[1] = px;
+                }
+            }
             if cfg.stereo_refine && cfg.stereo == StereoMatch::Fresh {
                 let centre = (m_l.px.x.round() as i32, m_l.px.y.round() as i32);
                 let refined =
