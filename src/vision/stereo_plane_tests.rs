@@ -86,7 +86,10 @@ fn the_plane_fit_recovers_disparity_and_normal_on_the_road_and_a_facade() {
         let cos = fit.plane_m.normalize().dot(&plane.n).abs();
         println!("{name}: rigid {rigid_err:.3} px, plane fit {fit_err:.3} px, normal cos {cos:.3}, rms {:.2}", fit.rms);
         assert!(fit_err < 0.05, "{name}: fit error {fit_err} px");
-        assert!(fit_err < 0.5 * rigid_err, "{name}: {fit_err} against rigid {rigid_err} px");
+        assert!(
+            fit_err < 0.5 * rigid_err,
+            "{name}: {fit_err} against rigid {rigid_err} px"
+        );
         assert!(
             cos > 10f64.to_radians().cos(),
             "{name}: normal {:?}",
