@@ -14,9 +14,10 @@
 //! `∂x_k/∂m = −∂π_R/∂q · R · P_k·P_kᵀ`. The match lies on the epipolar curve by construction.
 //! The right pixel of any left pixel near `u₀` (the sub-pixel landmark) follows from the plane.
 
+use super::track_refine::plane_map;
 use super::GrayImage;
 use crate::camera::StereoRig;
-use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
+use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 /// A patch whose grey levels vary less than this (standard deviation) has nothing to fit.
 const MIN_TEXTURE_GREY: f64 = 2.0;
@@ -68,24 +69,6 @@ impl StereoPlane {
     }
 }
 
-/// `x = π_R(R·r/(m·r) + t)` and `∂x/∂m`.
-fn map(
-    rig: &StereoRig,
-    r: &Matrix3<f64>,
-    m: &Vector3<f64>,
-    ray: &Vector3<f64>,
-) -> Option<(Vector2<f64>, SMatrix<f64, 2, 3>)> {
-    let s = 1.0 / m.dot(ray);
-    if !(s > 0.0 && s.is_finite()) {
-        return None;
-    }
-    let p = ray * s;
-    let (x, d_x_d_q) = rig
-        .right
-        .d_pixel_d_point(&(r * p + rig.right_from_left_t))?;
-    Some((x, -(d_x_d_q * r) * (p * p.transpose())))
-}
-
 /// Fits the plane of the left patch around `centre` (integer pixel) starting from `m0`, with
 /// `xn_of(x, y)` the undistorted normalised coordinates of left pixel `(x, y)`. `None` when the
 /// window leaves either image, the patch is flat, the normal equations are singular or no step
@@ -134,7 +117,7 @@ pub fn fit_stereo_plane(
         let mut grad = SVector::<f64, 5>::zeros();
         let mut cost = 0.0;
         for (ray, t) in &pts {
-            let (x, d_x_d_m) = map(rig, &r, &m, ray)?;
+            let (x, d_x_d_m) = plane_map(&rig.right, &r, &rig.right_from_left_t, &m, ray)?;
             let e = sample(x.x, x.y)? - s[3] * t - s[4];
             cost += e * e;
             let gi = Vector2::new(

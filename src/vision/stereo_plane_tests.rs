@@ -119,27 +119,3 @@ fn a_flat_patch_is_refused() {
     )
     .is_none());
 }
-
-/// `∂x/∂m` of the stereo plane map against central differences (the skewed rig exercises `R`).
-#[test]
-fn the_plane_jacobian_matches_finite_differences() {
-    let rig = crate::camera::testutil::skewed_rig();
-    let r = rig.right_from_left_r;
-    let m = Vector3::new(-0.03, 0.06, 0.09);
-    let ray = Vector3::new(-0.22, 0.17, 1.0);
-    let (_, analytic) = map(&rig, &r, &m, &ray).expect("maps");
-    let h = 1e-7;
-    for k in 0..3 {
-        let mut dm = Vector3::zeros();
-        dm[k] = h;
-        let (plus, _) = map(&rig, &r, &(m + dm), &ray).expect("maps");
-        let (minus, _) = map(&rig, &r, &(m - dm), &ray).expect("maps");
-        let numeric = (plus - minus) / (2.0 * h);
-        let err = (analytic.column(k) - numeric).norm() / numeric.norm().max(1e-9);
-        assert!(
-            err < 1e-6,
-            "column {k}: {:?} against {numeric:?}",
-            analytic.column(k)
-        );
-    }
-}

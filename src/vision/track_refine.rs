@@ -93,8 +93,9 @@ fn samples(src: &PatchSource, half: i32) -> Option<Vec<Sample>> {
     Some(out)
 }
 
-/// `x = π(R·ray/(m·ray) + t)` and `∂x/∂m`; `None` behind either camera.
-fn map(
+/// The plane-induced map of a ray: `x = π(R·P + t)`, `P = ray/(m·ray)` on the plane `m·P = 1`,
+/// and `∂x/∂m = −∂π/∂q · R · P·Pᵀ`; `None` behind either camera.
+pub(crate) fn plane_map(
     cam: &CameraIntrinsics,
     r: &Matrix3<f64>,
     t: &Vector3<f64>,
@@ -140,13 +141,13 @@ pub fn refine_track_match(
     let mut rms = f64::INFINITY;
     for iteration in 0..=p.max_iterations {
         let m = plane_of(&s);
-        let (x0, d_x0_d_m) = map(cam, &r, &t, &m, &ray0)?;
+        let (x0, d_x0_d_m) = plane_map(cam, &r, &t, &m, &ray0)?;
         let c = initial_px + Vector2::new(s[0], s[1]);
         let mut hess = SMatrix::<f64, 7, 7>::zeros();
         let mut grad = SVector::<f64, 7>::zeros();
         let mut sse = 0.0;
         for q in &pts {
-            let (x, d_x_d_m) = map(cam, &r, &t, &m, &q.ray)?;
+            let (x, d_x_d_m) = plane_map(cam, &r, &t, &m, &q.ray)?;
             let x = c + x - x0;
             let res = sample(x.x, x.y)? - s[5] * q.t - s[6];
             sse += res * res;

@@ -127,13 +127,13 @@ fn the_plane_jacobian_matches_finite_differences() {
     let t = now_from_capture.translation.vector;
     let m = Vector3::new(0.05, -0.02, 0.11);
     let ray = Vector3::new(0.31, -0.12, 1.0);
-    let (_, analytic) = map(&cam, &r, &t, &m, &ray).expect("maps");
+    let (_, analytic) = plane_map(&cam, &r, &t, &m, &ray).expect("maps");
     let h = 1e-7;
     for k in 0..3 {
         let mut dm = Vector3::zeros();
         dm[k] = h;
-        let (plus, _) = map(&cam, &r, &t, &(m + dm), &ray).expect("maps");
-        let (minus, _) = map(&cam, &r, &t, &(m - dm), &ray).expect("maps");
+        let (plus, _) = plane_map(&cam, &r, &t, &(m + dm), &ray).expect("maps");
+        let (minus, _) = plane_map(&cam, &r, &t, &(m - dm), &ray).expect("maps");
         let numeric = (plus - minus) / (2.0 * h);
         let err = (analytic.column(k) - numeric).norm() / numeric.norm().max(1e-9);
         assert!(
