@@ -131,6 +131,13 @@ pub struct LowLevelConfig {
     /// drifts more (seeds 1-8 median 4.71 % against 3.71 %) and the replay's median frame takes
     /// 3.1 ms against 0.8 ms.
     pub stereo_plane: bool,
+    /// Pixel noise of a tracked landmark's matches shaped by its captured left patch, long
+    /// along an edge-like patch's line, in `R` of the triangulated measurement (beyond the
+    /// thesis, see `slam::track::pixel_noise_shape`). Off by default: on `city-loop` (seeds 1-8)
+    /// it drifts 3.48 % (median; worst 4.03 %) against 3.71 % (worst 7.27 %), mean error 15.6 m
+    /// against 19.4 m, without the dashboard 3.36 % against 3.80 %; but KITTI 06's 51 frames end
+    /// 3.0 % off against 1.2 %, outside that must-show's 2 %.
+    pub anisotropic_noise: bool,
     /// Refine each left match by fitting the patch as captured through its plane, the plane
     /// fitted too (beyond the thesis, see `vision::track_refine`); a fit that fails or moves the
     /// match more than 0.5 px keeps the search's match. Off by default: against ray-cast truth
@@ -200,6 +207,7 @@ impl Default for LowLevelConfig {
             stereo: StereoMatch::Fresh,
             stereo_refine: false,
             stereo_plane: false,
+            anisotropic_noise: false,
             track_refine: false,
             patch_plane: PatchPlane::FrontoParallel,
             camera_height_m: 1.4,

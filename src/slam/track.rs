@@ -36,6 +36,41 @@ pub struct Track {
     pub px_capture_left: Vector2<f64>,
     pub attempts: u32,
     pub failures: u32,
+    /// Shape of the pixel noise of this landmark's matches (beyond the thesis): the inverse of
+    /// the captured left patch's structure matrix scaled to mean 1 (see [`pixel_noise_shape`]).
+    pub noise_shape: Matrix2<f64>,
+}
+
+/// Largest variance ratio [`pixel_noise_shape`] gives the weakest direction.
+pub const MAX_NOISE_SHAPE: f64 = 25.0;
+
+/// `C = (G / (tr G / 2))⁻¹` for the structure matrix `G = Σ ∇I·∇Iᵀ` over the patch interior
+/// (central differences), eigenvalues capped at [`MAX_NOISE_SHAPE`]: `I` for a corner, long
+/// along the line for an edge-like patch, whose match slides along the line (the aperture
+/// problem). `I` for a flat patch.
+pub fn pixel_noise_shape(patch: &Patch) -> Matrix2<f64> {
+    let n = patch.size() as usize;
+    let px = patch.pixels();
+    let at = |x: usize, y: usize| f64::from(px[y * n + x]);
+    let mut g = Matrix2::zeros();
+    for y in 1..n - 1 {
+        for x in 1..n - 1 {
+            let d = Vector2::new(
+                0.5 * (at(x + 1, y) - at(x - 1, y)),
+                0.5 * (at(x, y + 1) - at(x, y - 1)),
+            );
+            g += d * d.transpose();
+        }
+    }
+    let half_trace = 0.5 * g.trace();
+    if half_trace.is_nan() || half_trace <= 1e-9 {
+        return Matrix2::identity();
+    }
+    let eig = (g / half_trace).symmetric_eigen();
+    let inv = eig
+        .eigenvalues
+        .map(|l| (1.0 / l.max(1e-12)).min(MAX_NOISE_SHAPE));
+    eig.eigenvectors * Matrix2::from_diagonal(&inv) * eig.eigenvectors.transpose()
 }
 
 impl Track {
@@ -64,8 +99,14 @@ impl Track {
                 s.set_plane_normal(&(rig.right_from_left_r * n));
             }
         }
+        let noise_shape = if cfg.anisotropic_noise {
+            pixel_noise_shape(&new.patch_left)
+        } else {
+            Matrix2::identity()
+        };
         Self {
             id,
+            noise_shape,
             patch_left: new.patch_left,
             patch_right: new.patch_right,
             source_left,
@@ -343,7 +384,16 @@ pub fn measure_visible(
                 return None;
             }
             // R at the prediction, not at the match: see `triangulation_covariance_at`.
-            let r = triangulation_covariance_at(rig, &v.h, cfg.pixel_sigma)?;
+            let r = if cfg.anisotropic_noise {
+                let c = track.noise_shape * sigma2;
+                let mut pixels = Matrix4::zeros();
+                pixels.fixed_view_mut::<2, 2>(0, 0).copy_from(&c);
+                pixels.fixed_view_mut::<2, 2>(2, 2).copy_from(&c);
+                let (l, rr) = rig.project_stereo(&v.h)?;
+                triangulate(rig, l, rr).ok()?.covariance_from(&pixels)
+            } else {
+                triangulation_covariance_at(rig, &v.h, cfg.pixel_sigma)?
+            };
             let eta = tri.p_left - v.h;
             let s = hph + r;
             let gate = s.try_inverse().map(|si| eta.dot(&(si * eta)))?;
@@ -384,44 +434,5 @@ pub fn measure_visible(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn street_planes_put_the_road_walls_and_the_view_ahead_on_their_planes() {
-        let street = LowLevelConfig {
-            patch_plane: PatchPlane::Street,
-            ..LowLevelConfig::default()
-        };
-        let n = |x: f64, y: f64, z: f64| street_plane_normal(&street, &Vector3::new(x, y, z));
-        // 1.4 m below the camera, 10 m ahead: the road, whatever the azimuth.
-        assert_eq!(n(0.0, 1.4, 10.0), Some(Vector3::new(0.0, -1.0, 0.0)));
-        assert_eq!(n(-6.0, 1.2, 8.0), Some(Vector3::new(0.0, -1.0, 0.0)));
-        // A facade point 6 m to the right at 10 m (31° off axis), one 12 m to the left.
-        assert_eq!(n(6.0, -2.0, 10.0), Some(Vector3::new(-1.0, 0.0, 0.0)));
-        assert_eq!(n(-12.0, 0.0, 20.0), Some(Vector3::new(1.0, 0.0, 0.0)));
-        // Ahead (11° off axis) and 0.5 m above the road: fronto-parallel.
-        assert_eq!(n(4.0, 0.0, 20.0), None);
-        assert_eq!(n(0.0, 0.9, 10.0), None);
-        // The thesis's choice ignores all of it.
-        let thesis = LowLevelConfig::default();
-        assert_eq!(
-            street_plane_normal(&thesis, &Vector3::new(0.0, 1.4, 10.0)),
-            None
-        );
-    }
-
-    #[test]
-    fn a_bad_ground_band_or_wall_angle_names_its_key() {
-        let band = LowLevelConfig {
-            ground_band_m: 2.0,
-            ..LowLevelConfig::default()
-        };
-        assert_eq!(band.validate().map_err(|e| e.key), Err("ground_band_m"));
-        let wall = LowLevelConfig {
-            side_wall_deg: 95.0,
-            ..LowLevelConfig::default()
-        };
-        assert_eq!(wall.validate().map_err(|e| e.key), Err("side_wall_deg"));
-    }
-}
+#[path = "track_tests.rs"]
+mod tests;
