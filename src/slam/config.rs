@@ -136,7 +136,7 @@ pub struct LowLevelConfig {
     /// thesis, see `slam::track::pixel_noise_shape`). Off by default: on `city-loop` (seeds 1-8)
     /// it drifts 3.48 % (median; worst 4.03 %) against 3.71 % (worst 7.27 %), mean error 15.6 m
     /// against 19.4 m, without the dashboard 3.36 % against 3.80 %; but KITTI 06's 51 frames end
-    /// 3.0 % off against 1.2 %, outside that must-show's 2 %.
+    /// 2.5 % off against 1.2 %, outside that must-show's 2 %.
     pub anisotropic_noise: bool,
     /// Refine each left match by fitting the patch as captured through its plane, the plane
     /// fitted too (beyond the thesis, see `vision::track_refine`); a fit that fails or moves the
