@@ -6,7 +6,7 @@
 
 use super::state::{d_rotate_transpose_d_quaternion, VehicleState, POSE_DIM};
 use crate::camera::{triangulate, StereoRig};
-use nalgebra::{Matrix3, SMatrix, Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix4, SMatrix, Vector3, Vector4};
 
 /// `h = R(q)ᵀ·(Y − X)`: the landmark in the vehicle (left camera) frame (eq. 4.29).
 pub fn landmark_in_vehicle(state: &VehicleState, y_submap_m: &Vector3<f64>) -> Vector3<f64> {
@@ -68,6 +68,21 @@ pub fn triangulation_covariance_at(
 ) -> Option<Matrix3<f64>> {
     let (left, right) = rig.project_stereo(h_vehicle_m)?;
     Some(triangulate(rig, left, right).ok()?.covariance(sigma_px))
+}
+
+/// As [`triangulation_covariance_at`] for a general covariance of `(uL, vL, uR, vR)`, pixels²:
+/// `R = J·Σ·Jᵀ` at the prediction.
+pub fn triangulation_covariance_from_at(
+    rig: &StereoRig,
+    h_vehicle_m: &Vector3<f64>,
+    pixel_covariance: &Matrix4<f64>,
+) -> Option<Matrix3<f64>> {
+    let (left, right) = rig.project_stereo(h_vehicle_m)?;
+    Some(
+        triangulate(rig, left, right)
+            .ok()?
+            .covariance_from(pixel_covariance),
+    )
 }
 
 #[cfg(test)]

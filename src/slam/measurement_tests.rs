@@ -130,3 +130,22 @@ fn covariance_at_the_prediction_is_the_triangulation_covariance_of_its_exact_pix
     assert!((cov - t.covariance(1.5)).norm() < 1e-15);
     assert!(triangulation_covariance_at(&rig, &Vector3::new(0.0, 0.0, -4.0), 1.0).is_none());
 }
+
+#[test]
+fn a_general_pixel_covariance_reduces_to_the_isotropic_one() {
+    let rig = crate::camera::testutil::thesis_rig(320, 240);
+    let h = Vector3::new(1.3, -0.4, 9.0);
+    let iso = triangulation_covariance_at(&rig, &h, 0.5).expect("projects");
+    let general =
+        triangulation_covariance_from_at(&rig, &h, &(nalgebra::Matrix4::identity() * 0.25))
+            .expect("projects");
+    assert!(
+        (iso - general).norm() < 1e-12 * iso.norm(),
+        "{iso:?} against {general:?}"
+    );
+    // More noise along the left image's rows: more depth uncertainty, the same point.
+    let mut rows = nalgebra::Matrix4::identity() * 0.25;
+    rows[(0, 0)] = 4.0;
+    let long = triangulation_covariance_from_at(&rig, &h, &rows).expect("projects");
+    assert!(long[(2, 2)] > 2.0 * iso[(2, 2)], "{long:?}");
+}

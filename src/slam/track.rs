@@ -7,6 +7,7 @@ use super::ekf_update::{PixelMeasurement, PointMeasurement, UpdateReport};
 use super::init::{plane_stereo, NewLandmark};
 use super::measurement::{
     d_h_d_landmark, d_h_d_pose, landmark_in_vehicle, triangulation_covariance_at,
+    triangulation_covariance_from_at,
 };
 use super::state::{LandmarkId, VehicleState, POSE_DIM};
 use crate::camera::undistort_map::UndistortMap;
@@ -389,8 +390,7 @@ pub fn measure_visible(
                 let mut pixels = Matrix4::zeros();
                 pixels.fixed_view_mut::<2, 2>(0, 0).copy_from(&c);
                 pixels.fixed_view_mut::<2, 2>(2, 2).copy_from(&c);
-                let (l, rr) = rig.project_stereo(&v.h)?;
-                triangulate(rig, l, rr).ok()?.covariance_from(&pixels)
+                triangulation_covariance_from_at(rig, &v.h, &pixels)?
             } else {
                 triangulation_covariance_at(rig, &v.h, cfg.pixel_sigma)?
             };
