@@ -56,11 +56,8 @@ pub struct InitParams {
     /// Refine the stereo match for the surface's slant
     /// ([`crate::vision::stereo_refine`]); a match that does not fit is dropped.
     pub stereo_refine: bool,
-    /// Fit the stereo match through a plane ([`crate::vision::stereo_plane`]); needs the left
-    /// camera's [`UndistortMap`]. A fit that fails drops the candidate.
-    pub stereo_plane: bool,
     /// Height of the left camera above the road and the band above it taken as road, metres
-    /// (the plane fit starts on the road there, fronto-parallel elsewhere).
+    /// (a stereo plane fit starts on the road there, fronto-parallel elsewhere).
     pub camera_height_m: f64,
     pub ground_band_m: f64,
 }
@@ -144,7 +141,9 @@ fn unique_match(
 }
 
 /// `window = [x0, y0, x1, y1)` in the left image (already clipped by the caller to the
-/// patch margin and the dashboard mask).
+/// patch margin and the dashboard mask). With `xn_left` (the left camera's [`UndistortMap`])
+/// the stereo match is fitted through a plane ([`plane_stereo`]) and a failed fit drops the
+/// candidate.
 pub fn find_new_landmark(
     rig: &StereoRig,
     left: &GrayImage,
@@ -179,7 +178,7 @@ pub fn find_new_landmark(
             .ok_or(InitFailure::NoStereoMatch)?;
         m.px = refined.px_right;
     }
-    if let (true, Some(xn_left)) = (p.stereo_plane, xn_left) {
+    if let Some(xn_left) = xn_left {
         m.px = plane_stereo(
             rig,
             xn_left,

@@ -54,7 +54,6 @@ fn params() -> InitParams {
         max_reprojection_px: 1.0,
         uniqueness: 0.6,
         stereo_refine: false,
-        stereo_plane: false,
         camera_height_m: 1.4,
         ground_band_m: 0.3,
     }
@@ -82,14 +81,14 @@ fn a_feature_on_a_plane_triangulates_to_its_depth() {
     for (stereo_refine, stereo_plane) in [(false, false), (true, false), (false, true)] {
         let p = InitParams {
             stereo_refine,
-            stereo_plane,
             ..params()
         };
+        let xn = stereo_plane.then_some(&xn_left);
         let case = format!("refine {stereo_refine}, plane {stereo_plane}");
         let mut found = 0;
         for (x0, y0) in [(40, 30), (140, 60), (200, 110), (60, 120)] {
             let window = [x0, y0, x0 + 50, y0 + 100];
-            if let Ok(n) = find_new_landmark(&rig, &left, &right, window, &p, Some(&xn_left)) {
+            if let Ok(n) = find_new_landmark(&rig, &left, &right, window, &p, xn) {
                 found += 1;
                 // One pixel of disparity is z²/(f·b) of depth; the match is far better than that.
                 let one_px = depth * depth / (rig.left.fx * rig.baseline_m());

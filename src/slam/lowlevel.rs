@@ -282,10 +282,10 @@ impl LowLevel {
             max_reprojection_px: 1.5 * cfg.pixel_sigma,
             uniqueness: cfg.stereo_uniqueness,
             stereo_refine: cfg.stereo_refine,
-            stereo_plane: cfg.stereo_plane,
             camera_height_m: cfg.camera_height_m,
             ground_band_m: cfg.ground_band_m,
         };
+        let xn_left = cfg.stereo_plane.then_some(&self.xn_left);
         let mut added = 0;
         let mut taken: Vec<Vector2<f64>> = occupied.to_vec();
         for _ in 0..cfg.init_tries_per_frame {
@@ -309,8 +309,7 @@ impl LowLevel {
             if taken.iter().any(holds) {
                 continue;
             }
-            let Ok(new) =
-                find_new_landmark(&self.rig, left, right, window, &params, Some(&self.xn_left))
+            let Ok(new) = find_new_landmark(&self.rig, left, right, window, &params, xn_left)
             else {
                 continue;
             };
