@@ -36,12 +36,15 @@ fn load(dir: &Path) -> (OursSource, Vec<StereoFrame>, GroundTruth) {
     (src, frames, gt)
 }
 
-/// The estimate's ground-plane position `(x, z)` in the first camera frame, moved into the
-/// ground truth's ENU frame with the first true pose (yaw from east, counter-clockwise).
+/// The estimate's ground-plane position `(x, z)` in the first camera frame (through the
+/// sub-map chain), moved into the ground truth's ENU frame with the first true pose (yaw from
+/// east, counter-clockwise).
 fn enu(gt: &GroundTruth, e: &LocalEstimate) -> [f64; 2] {
     let p0 = gt.poses()[0];
     let (s, c) = p0.yaw_rad.sin_cos();
-    let t = e.submap_from_vehicle.translation.vector;
+    let t = (e.start_from_submap * e.submap_from_vehicle)
+        .translation
+        .vector;
     [
         p0.east_m + t.z * c + t.x * s,
         p0.north_m + t.z * s - t.x * c,
@@ -75,9 +78,16 @@ fn assert_sane(e: &LocalEstimate, slam: &LowLevel) {
 fn tracks_a_rendered_street_drive() {
     let dir = dataset("city-loop", "12");
     let (src, frames, gt) = load(&dir);
-    // The thesis's matching and the two plane-fitting options.
+    // The thesis's matching, the two plane-fitting options and sub-maps of 10 m.
     let configs = [
         ("default", LowLevelConfig::default()),
+        (
+            "submaps_10m",
+            LowLevelConfig {
+                submap_length_m: 10.0,
+                ..LowLevelConfig::default()
+            },
+        ),
         (
             "track_refine",
             LowLevelConfig {
@@ -95,13 +105,35 @@ fn tracks_a_rendered_street_drive() {
     ];
     for (name, cfg) in configs {
         let mut slam = LowLevel::new(*src.rig(), cfg, src.dashboard_rows());
-        let mut last = None;
+        let mut last: Option<LocalEstimate> = None;
         let mut measured = 0usize;
+        let mut handovers = 0;
         for f in &frames {
             let e = slam.step(&f.left, &f.right, f.t.as_secs_f64());
             assert_sane(&e, &slam);
             assert!(!e.lost || e.frame < 5, "{name}: lost at frame {}", e.frame);
             measured += e.measured;
+            if let Some(h) = e.handover {
+                handovers += 1;
+                // The vehicle starts the new sub-map at its origin, the path goes on unbroken.
+                assert_eq!(h.submap, e.submap);
+                assert!(e.submap_from_vehicle.translation.vector.norm() < 1e-12);
+                assert!(e.pose_covariance_planar.amax() < 1e-12);
+                assert!(h.moved >= 10, "{name}: {} landmarks moved", h.moved);
+                let prev = last
+                    .as_ref()
+                    .map(|l| enu(&gt, l))
+                    .expect("not the first frame");
+                let now = enu(&gt, &e);
+                assert!((now[0] - prev[0]).hypot(now[1] - prev[1]) < 1.0);
+                // The start-frame σ does not collapse with the local covariance.
+                let prev_var = last
+                    .as_ref()
+                    .expect("previous frame")
+                    .start_pose_covariance_planar
+                    .trace();
+                assert!(e.start_pose_covariance_planar.trace() >= 0.9 * prev_var);
+            }
             last = Some(e);
         }
         let last = last.expect("frames");
@@ -118,6 +150,15 @@ fn tracks_a_rendered_street_drive() {
             measured as f64 / frames.len() as f64
         );
         assert!(dist > 20.0, "the car moves: {dist} m");
+        if slam.config().submap_length_m > 0.0 {
+            let expected = (dist / slam.config().submap_length_m).floor() as i32;
+            assert!(
+                (handovers - expected).abs() <= 1,
+                "{handovers} hand-overs in {dist} m"
+            );
+        } else {
+            assert_eq!(handovers, 0);
+        }
         // A regression guard, not the target: 5.1 % when written (default), nearly all of it a
         // 5 % short scale while accelerating from rest (not the motion model's lag: σ_a = 2, 4
         // and 8 m/s² give the same). The accuracy target is measured on the whole loop with

@@ -195,10 +195,13 @@ fn with_overrides(cfg: &LowLevelConfig, pairs: &[String]) -> anyhow::Result<LowL
         .map_err(|e: toml::de::Error| anyhow::anyhow!("--slam: {}", e.message()))
 }
 
-/// A vision-only row: ground-plane `(x, z)` of the left camera, σ from the planar covariance.
+/// A vision-only row: ground-plane `(x, z)` of the left camera in the start frame (through the
+/// sub-map chain), σ from the coupling-summed planar covariance.
 fn trajectory_row(e: &LocalEstimate) -> TrajectoryRow {
-    let p = e.submap_from_vehicle.translation.vector;
-    let c = &e.pose_covariance_planar;
+    let p = (e.start_from_submap * e.submap_from_vehicle)
+        .translation
+        .vector;
+    let c = &e.start_pose_covariance_planar;
     TrajectoryRow {
         t_s: e.t_s,
         lat_deg: f64::NAN,

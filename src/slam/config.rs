@@ -55,6 +55,19 @@ pub enum StereoMatch {
     Fresh,
 }
 
+/// Which covariances the landmarks moved into a new sub-map keep (see `slam::handover`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum HandoverCoupling {
+    /// The thesis (eq. 5.4-5.6): each landmark its own covariance relative to the vehicle, the
+    /// landmarks treated as mutually uncorrelated.
+    Thesis,
+    /// Beyond the thesis: all of `G·P·Gᵀ`, the cross-covariances between the moved landmarks
+    /// (and with the velocities) kept, so nothing the old sub-map knew about their relative
+    /// positions is lost.
+    Full,
+}
+
 /// Low-level SLAM parameters.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -172,6 +185,13 @@ pub struct LowLevelConfig {
     /// A triangulated point whose innovation `ηᵀ·S⁻¹·η` exceeds this is a mismatch, not a
     /// measurement (χ²₃ at 99.9 % = 16.27).
     pub point_gate_chi2: f64,
+    /// Start a new sub-map every this many metres travelled (thesis: 10 m, §5.1); 0 keeps one
+    /// sub-map for the whole run. 0 for the low level alone: on `city-loop` (vision only, seeds
+    /// 1-4) 10 m sub-maps drift 6.2 % (median) with the thesis's coupling and 5.4 % with the
+    /// full one, against 3.7 % with one sub-map; the high level chains sub-maps.
+    pub submap_length_m: f64,
+    /// Covariances the landmarks moved at a hand-over keep (see [`HandoverCoupling`]).
+    pub handover_coupling: HandoverCoupling,
     /// Seed of the random initialisation windows.
     pub seed: u64,
 }
@@ -218,6 +238,8 @@ impl Default for LowLevelConfig {
             first_estimate_jacobians: false,
             first_landmark_known: true,
             point_gate_chi2: 16.27,
+            submap_length_m: 0.0,
+            handover_coupling: HandoverCoupling::Thesis,
             seed: 1,
         }
     }
@@ -293,6 +315,13 @@ impl LowLevelConfig {
         }
         if !(0.0..90.0).contains(&self.side_wall_deg) {
             return bad("side_wall_deg", self.side_wall_deg.to_string(), "0-90");
+        }
+        if !(self.submap_length_m >= 0.0 && self.submap_length_m.is_finite()) {
+            return bad(
+                "submap_length_m",
+                self.submap_length_m.to_string(),
+                "0 (one sub-map) or a positive number of metres",
+            );
         }
         if !(0.0..=1.0).contains(&self.max_fail_ratio) {
             return bad("max_fail_ratio", self.max_fail_ratio.to_string(), "0-1");

@@ -42,7 +42,7 @@ pub struct Ekf {
     pub(super) ids: Vec<LandmarkId>,
     next_id: u32,
     /// `first_y[k]`: landmark `k`'s position when it was added (its first estimate).
-    first_y: Vec<Vector3<f64>>,
+    pub(super) first_y: Vec<Vector3<f64>>,
     /// Linearise `∂h/∂pose` at the landmarks' first estimates (see [`Self::linearisation_point`]).
     first_estimate_jacobians: bool,
     /// Predict with [`super::motion::apply_motion_turning`] instead of the thesis's model.

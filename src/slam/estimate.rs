@@ -42,6 +42,16 @@ pub struct TaskTimes {
 pub struct LocalEstimate {
     pub t_s: f64,
     pub frame: u64,
+    /// Index of the current sub-map (0 until the first hand-over).
+    pub submap: u32,
+    /// The current sub-map's origin in the start frame (the first camera's), chained through
+    /// the hand-overs (identity with one sub-map).
+    pub start_from_submap: Isometry3<f64>,
+    /// Covariance of the vehicle's planar `(x, z, ψ)` in the start frame: the sub-map chain's
+    /// and this sub-map's, coupling-summed (eq. 5.1-5.3).
+    pub start_pose_covariance_planar: Matrix3<f64>,
+    /// The hand-over that started a new sub-map at this frame, if one did.
+    pub handover: Option<super::handover::Handover>,
     pub submap_from_vehicle: Isometry3<f64>,
     /// Covariance of `(x, z, yaw)` of the vehicle in the sub-map frame (m², m·rad, rad²).
     pub pose_covariance_planar: Matrix3<f64>,

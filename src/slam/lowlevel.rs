@@ -9,12 +9,15 @@
 //! in random windows while too few are visible or measured (§4.9).
 //!
 //! The map is bounded at `max_landmarks`: when it is full, landmarks not visible now are
-//! dropped (oldest first) to make room. Sub-map hand-over (chaining bounded sub-maps) belongs to
-//! the high level; until then the single sub-map keeps its frame, the first camera's.
+//! dropped (oldest first) to make room. With `submap_length_m > 0` a new sub-map starts every
+//! that many metres travelled ([`super::handover`], eq. 5.4-5.6): the landmarks visible now move
+//! into it, the others are dropped, and the estimate carries the chain of sub-maps from the
+//! start (the first camera's frame) with its coupling-summed covariance (eq. 5.1-5.3).
 
 use super::config::LowLevelConfig;
 use super::ekf::Ekf;
 pub use super::estimate::{FrameProblem, LandmarkStatus, LandmarkView, LocalEstimate, TaskTimes};
+use super::handover::{compound_planar, planar_pose, Handover};
 use super::init::{find_new_landmark, InitParams};
 use super::motion::MotionNoise;
 use super::state::{yaw_rad, VehicleState, VEHICLE_DIM};
@@ -23,7 +26,7 @@ use crate::camera::undistort_map::UndistortMap;
 use crate::camera::StereoRig;
 use crate::rng::SplitMix64;
 use crate::vision::GrayImage;
-use nalgebra::{SMatrix, Vector2, Vector3};
+use nalgebra::{Isometry3, Matrix3, SMatrix, Vector2, Vector3};
 use std::time::Instant;
 
 /// The low-level SLAM: one sub-map's EKF and the landmarks' patches.
@@ -43,6 +46,14 @@ pub struct LowLevel {
     ever_initialised: bool,
     /// `x_n` of every left pixel, for the stereo plane fit.
     xn_left: UndistortMap,
+    /// The sub-map chain: index of the current sub-map, its origin in the start frame and
+    /// that origin's planar covariance (coupling summation, eq. 5.1-5.3).
+    submap: u32,
+    start_from_submap: Isometry3<f64>,
+    start_covariance_planar: Matrix3<f64>,
+    /// Path length travelled in the current sub-map, metres, and the last position in it.
+    travelled_m: f64,
+    last_position_m: Vector3<f64>,
 }
 
 fn ms_since(t: Instant) -> f64 {
@@ -78,6 +89,11 @@ impl LowLevel {
             frames_short: 0,
             ever_initialised: false,
             cfg,
+            submap: 0,
+            start_from_submap: Isometry3::identity(),
+            start_covariance_planar: Matrix3::zeros(),
+            travelled_m: 0.0,
+            last_position_m: Vector3::zeros(),
         }
     }
 
@@ -193,6 +209,11 @@ impl LowLevel {
         }
         let lost = problem.is_some()
             || (self.ever_initialised && self.frames_short >= self.cfg.lost_after_frames);
+        let handover = if lost {
+            None
+        } else {
+            self.hand_over_when_due(&mut statuses, &mut matched)
+        };
         times.total_ms = ms_since(start);
         self.estimate(
             t_s,
@@ -204,7 +225,70 @@ impl LowLevel {
             lost,
             problem,
             times,
+            handover,
         )
+    }
+
+    /// Starts a new sub-map once `submap_length_m` have been travelled in this one (see
+    /// [`super::handover`]): the landmarks visible now move, the others are dropped with their
+    /// tracks; `statuses` and `matched` follow the tracks kept.
+    fn hand_over_when_due(
+        &mut self,
+        statuses: &mut Vec<LandmarkStatus>,
+        matched: &mut Vec<Option<Vector2<f64>>>,
+    ) -> Option<Handover> {
+        let position = self.ekf.vehicle().p_submap_m;
+        self.travelled_m += (position - self.last_position_m).norm();
+        self.last_position_m = position;
+        if self.cfg.submap_length_m <= 0.0 || self.travelled_m < self.cfg.submap_length_m {
+            return None;
+        }
+        let keep: Vec<bool> = statuses
+            .iter()
+            .map(|s| *s != LandmarkStatus::NotVisible)
+            .collect();
+        let moved: Vec<_> = self
+            .tracks
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(t, _)| t.id)
+            .collect();
+        let (previous_from_new, pose_covariance_planar) =
+            self.ekf.hand_over(&moved, self.cfg.handover_coupling);
+        let new_from_previous = previous_from_new.inverse();
+        let tracks = std::mem::take(&mut self.tracks);
+        self.tracks = tracks
+            .into_iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(mut t, _)| {
+                t.submap_from_capture = new_from_previous * t.submap_from_capture;
+                t.ray_capture_submap = new_from_previous.rotation * t.ray_capture_submap;
+                t
+            })
+            .collect();
+        let mut k = keep.iter();
+        statuses.retain(|_| *k.next().unwrap_or(&false));
+        let mut k = keep.iter();
+        matched.retain(|_| *k.next().unwrap_or(&false));
+        let (_, p_start) = compound_planar(
+            &planar_pose(&self.start_from_submap),
+            &self.start_covariance_planar,
+            &planar_pose(&previous_from_new),
+            &pose_covariance_planar,
+        );
+        self.start_from_submap *= previous_from_new;
+        self.start_covariance_planar = p_start;
+        self.submap += 1;
+        self.travelled_m = 0.0;
+        self.last_position_m = Vector3::zeros();
+        Some(Handover {
+            submap: self.submap,
+            previous_from_new,
+            pose_covariance_planar,
+            moved: moved.len(),
+        })
     }
 
     fn sizes_match(&self, left: &GrayImage, right: &GrayImage) -> bool {
@@ -348,6 +432,7 @@ impl LowLevel {
         lost: bool,
         frame_problem: Option<FrameProblem>,
         times: TaskTimes,
+        handover: Option<Handover>,
     ) -> LocalEstimate {
         let vehicle = self.ekf.vehicle();
         let landmarks: Vec<LandmarkView> = self
@@ -375,11 +460,23 @@ impl LowLevel {
             .iter()
             .filter(|s| **s != LandmarkStatus::NotVisible)
             .count();
+        let submap_from_vehicle = vehicle.submap_from_vehicle();
+        let pose_covariance_planar = self.ekf.vehicle_pose_covariance_planar();
+        let (_, start_pose_covariance_planar) = compound_planar(
+            &planar_pose(&self.start_from_submap),
+            &self.start_covariance_planar,
+            &planar_pose(&submap_from_vehicle),
+            &pose_covariance_planar,
+        );
         LocalEstimate {
             t_s,
             frame,
-            submap_from_vehicle: vehicle.submap_from_vehicle(),
-            pose_covariance_planar: self.ekf.vehicle_pose_covariance_planar(),
+            submap: self.submap,
+            start_from_submap: self.start_from_submap,
+            start_pose_covariance_planar,
+            handover,
+            submap_from_vehicle,
+            pose_covariance_planar,
             yaw_rad: yaw_rad(&vehicle.q_submap_from_vehicle),
             speed_mps: vehicle.v_submap_mps.norm(),
             landmarks,

@@ -13,6 +13,8 @@
 //!   triangulation (§4.9).
 //! - [`lowlevel`]: [`LowLevel::step`], one frame: predict, select, measure, update, prune,
 //!   initialise; `track` holds the per-landmark patches, selection and matching.
+//! - [`handover`]: starting a new sub-map at the vehicle (eq. 5.4-5.6) and the coupling
+//!   summation of planar poses (eq. 5.1-5.3).
 //! - [`overlay`]: the debug image, patches in the thesis's colours.
 
 pub mod ekf;
@@ -35,13 +37,15 @@ pub(crate) mod testutil;
 pub mod config;
 mod constraint;
 pub mod estimate;
+pub mod handover;
 pub mod init;
 pub mod lowlevel;
 pub mod overlay;
 mod track;
 
 pub use config::{
-    ConfigError, LowLevelConfig, MeasurementModel, PatchPlane, PatchWarp, StereoMatch,
+    ConfigError, HandoverCoupling, LowLevelConfig, MeasurementModel, PatchPlane, PatchWarp,
+    StereoMatch,
 };
 pub use lowlevel::{
     FrameProblem, LandmarkStatus, LandmarkView, LocalEstimate, LowLevel, TaskTimes,

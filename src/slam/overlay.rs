@@ -98,6 +98,10 @@ mod tests {
         LocalEstimate {
             t_s: 0.0,
             frame: 0,
+            submap: 0,
+            start_from_submap: Isometry3::identity(),
+            start_pose_covariance_planar: Matrix3::zeros(),
+            handover: None,
             submap_from_vehicle: Isometry3::identity(),
             pose_covariance_planar: Matrix3::zeros(),
             yaw_rad: 0.0,
