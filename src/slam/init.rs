@@ -154,25 +154,9 @@ pub fn find_new_landmark(
 ) -> Result<NewLandmark, InitFailure> {
     let (x, y) = best_feature(left, window, p.patch_size / 2, p.min_eigenvalue_sum)
         .ok_or(InitFailure::NoFeature)?;
-    let half = (p.patch_size / 2) as i32;
     let patch_left = Patch::extract(left, x, y, p.patch_size).ok_or(InitFailure::NoFeature)?;
     let px_left = Vector2::new(f64::from(x), f64::from(y));
-    let segment = rig
-        .epipolar_search(px_left, p.depth_m[0], p.depth_m[1])
-        .map_err(|_| InitFailure::NoStereoMatch)?;
-    let (w, h) = (right.width as i32, right.height as i32);
-    let mut candidates: Vec<(i32, i32)> = Vec::with_capacity(segment.samples_px.len() * 3);
-    for s in &segment.samples_px {
-        let (cx, cy) = (s.x.round() as i32, s.y.round() as i32);
-        for dy in -p.band_px..=p.band_px {
-            let c = (cx, cy + dy);
-            let inside = c.0 >= half && c.1 >= half && c.0 < w - half && c.1 < h - half;
-            if inside && !candidates.contains(&c) {
-                candidates.push(c);
-            }
-        }
-    }
-    let mut m = unique_match(right, &patch_left, &candidates, p.max_nssd, p.uniqueness)?;
+    let mut m = epipolar_match(rig, right, &patch_left, px_left, p)?;
     if p.stereo_refine {
         let refined = refine_stereo_match(left, right, (x, y), m.px, &RefineParams::default())
             .ok_or(InitFailure::NoStereoMatch)?;
@@ -216,6 +200,35 @@ pub fn find_new_landmark(
     })
 }
 
+/// The unique match of `patch_left` (taken at the integer pixel `px_left`) in the right image
+/// along the epipolar curve of `px_left` between `p.depth_m` (eq. 4.65-4.70), `p.band_px`
+/// around it, refined to sub-pixel.
+pub fn epipolar_match(
+    rig: &StereoRig,
+    right: &GrayImage,
+    patch_left: &Patch,
+    px_left: Vector2<f64>,
+    p: &InitParams,
+) -> Result<crate::vision::patch::Match, InitFailure> {
+    let half = (p.patch_size / 2) as i32;
+    let segment = rig
+        .epipolar_search(px_left, p.depth_m[0], p.depth_m[1])
+        .map_err(|_| InitFailure::NoStereoMatch)?;
+    let (w, h) = (right.width as i32, right.height as i32);
+    let mut candidates: Vec<(i32, i32)> = Vec::with_capacity(segment.samples_px.len() * 3);
+    for s in &segment.samples_px {
+        let (cx, cy) = (s.x.round() as i32, s.y.round() as i32);
+        for dy in -p.band_px..=p.band_px {
+            let c = (cx, cy + dy);
+            let inside = c.0 >= half && c.1 >= half && c.0 < w - half && c.1 < h - half;
+            if inside && !candidates.contains(&c) {
+                candidates.push(c);
+            }
+        }
+    }
+    unique_match(right, patch_left, &candidates, p.max_nssd, p.uniqueness)
+}
+
 /// The pixel of `window` with the largest `λ_min` over a `(2·radius + 1)²` window, if above
 /// `threshold`: the map is computed on the window's crop only (plus the border it needs).
 pub fn best_feature(
@@ -252,4 +265,4 @@ pub fn best_feature(
 
 #[cfg(test)]
 #[path = "init_tests.rs"]
-mod tests;
+pub(crate) mod tests;

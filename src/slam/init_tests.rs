@@ -4,7 +4,7 @@ use nalgebra::Vector3;
 
 /// Left and right images of a plane `Z = depth` (left frame) carrying `texture(x, y)` (metres
 /// on the plane), 3×3 samples per pixel.
-fn plane_pair(
+pub(crate) fn plane_pair(
     rig: &StereoRig,
     depth_m: f64,
     texture: impl Fn(f64, f64) -> f64,
@@ -44,7 +44,7 @@ fn plane_pair(
     (render(false), render(true))
 }
 
-fn params() -> InitParams {
+pub(crate) fn params() -> InitParams {
     InitParams {
         patch_size: 11,
         min_eigenvalue_sum: 40.0 * 121.0,
@@ -60,7 +60,7 @@ fn params() -> InitParams {
 }
 
 /// Blobs at irregular places: every window holds a distinctive feature.
-fn blobs(x: f64, y: f64) -> f64 {
+pub(crate) fn blobs(x: f64, y: f64) -> f64 {
     let mut v = 110.0;
     for k in 0..40 {
         let (cx, cy) = ((k as f64 * 2.39).sin() * 6.0, (k as f64 * 1.71).cos() * 4.0);

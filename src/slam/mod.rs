@@ -13,8 +13,12 @@
 //!   triangulation (§4.9).
 //! - [`lowlevel`]: [`LowLevel::step`], one frame: predict, select, measure, update, prune,
 //!   initialise; `track` holds the per-landmark patches, selection and matching.
+//! - [`fingerprint`]: fingerprints of the high level, the SIFT capture rule at turns, the
+//!   keypoints' stereo 3D points (§5.1-5.2, eq. 5.7).
 //! - [`handover`]: starting a new sub-map at the vehicle (eq. 5.4-5.6) and the coupling
 //!   summation of planar poses (eq. 5.1-5.3).
+//! - [`loop_closure`]: loop detection between SIFT fingerprints: search region, line
+//!   RANSAC score, planar relative pose from the keypoints' 3D points (§5.5).
 //! - [`overlay`]: the debug image, patches in the thesis's colours.
 
 pub mod ekf;
@@ -37,8 +41,10 @@ pub(crate) mod testutil;
 pub mod config;
 mod constraint;
 pub mod estimate;
+pub mod fingerprint;
 pub mod handover;
 pub mod init;
+pub mod loop_closure;
 pub mod lowlevel;
 pub mod overlay;
 mod track;
