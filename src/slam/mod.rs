@@ -16,6 +16,8 @@
 //! - [`handover`]: starting a new sub-map at the vehicle (eq. 5.4-5.6) and the coupling
 //!   summation of planar poses (eq. 5.1-5.3).
 //! - [`overlay`]: the debug image, patches in the thesis's colours.
+//! - [`graph`]: 2D pose graphs of the high level: MLR, Gauss-Newton, linear correction,
+//!   rotation-first initialisation, g2o/TORO/iSAM formats (§5.6).
 
 pub mod ekf;
 mod ekf_update;
@@ -37,6 +39,7 @@ pub(crate) mod testutil;
 pub mod config;
 mod constraint;
 pub mod estimate;
+pub mod graph;
 pub mod handover;
 pub mod init;
 pub mod lowlevel;
