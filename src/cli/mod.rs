@@ -1,9 +1,10 @@
-//! The command-line contract: `navgate run | demo | nmea check | sim | replay | eval`. Machine-readable commands end
+//! The command-line contract: `navgate run | demo | nmea check | sim | replay | eval | posegraph`. Machine-readable commands end
 //! with one JSON object on the last line. Names and flags are stable once released.
 
 mod check;
 mod demo;
 mod eval;
+mod posegraph;
 mod replay;
 mod run;
 mod sim;
@@ -36,6 +37,8 @@ pub enum Command {
     Replay(ReplayArgs),
     /// Render a scenario into a dataset (stereo PNGs, GPS NMEA, ground truth); last line JSON.
     Sim(SimArgs),
+    /// Optimise a 2D pose graph (g2o, TORO or iSAM text); last line JSON.
+    Posegraph(PosegraphArgs),
     /// NMEA tools.
     Nmea {
         #[command(subcommand)]
@@ -152,6 +155,33 @@ pub struct SimArgs {
     pub threads: usize,
 }
 
+#[derive(Debug, clap::Args)]
+pub struct PosegraphArgs {
+    /// Pose graph file; the format is detected from its content unless --format is given.
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// Solver.
+    #[arg(long, value_enum, default_value = "mlr")]
+    pub method: crate::slam::graph::Method,
+    /// Initial estimate: the file's (odometry), rotation-first (lago), or lago when it lowers
+    /// the cost (auto).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub init: crate::slam::graph::Init,
+    /// Read the file as this format.
+    #[arg(long, value_enum)]
+    pub format: Option<crate::slam::graph::Format>,
+    /// Write the optimised graph here (g2o).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// A pose graph of the same nodes whose (odometry-chained) poses are the truth: adds the
+    /// rigidly aligned RMS position and heading errors.
+    #[arg(long, value_name = "FILE")]
+    pub ground_truth: Option<PathBuf>,
+    /// Relinearisations at most.
+    #[arg(long, value_name = "N", default_value_t = 100)]
+    pub max_iterations: usize,
+}
+
 #[derive(Debug, Subcommand)]
 pub enum NmeaCommand {
     /// Parse NMEA logs: per-file counts (sentences, ok, bad by reason, fixes); last line JSON.
@@ -175,6 +205,7 @@ pub fn main() -> ExitCode {
         Command::Sim(args) => sim::sim(args),
         Command::Eval(args) => eval::eval(args),
         Command::Replay(args) => replay::replay(args),
+        Command::Posegraph(args) => posegraph::posegraph(args),
         Command::Nmea {
             command:
                 NmeaCommand::Check {
