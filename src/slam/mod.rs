@@ -20,6 +20,8 @@
 //! - [`loop_closure`]: loop detection between SIFT fingerprints: search region, line
 //!   RANSAC score, planar relative pose from the keypoints' 3D points (§5.5).
 //! - [`overlay`]: the debug image, patches in the thesis's colours.
+//! - [`graph`]: 2D pose graphs of the high level: MLR, Gauss-Newton, linear correction,
+//!   rotation-first initialisation, g2o/TORO/iSAM formats (§5.6).
 
 pub mod ekf;
 mod ekf_update;
@@ -42,6 +44,7 @@ pub mod config;
 mod constraint;
 pub mod estimate;
 pub mod fingerprint;
+pub mod graph;
 pub mod handover;
 pub mod init;
 pub mod loop_closure;
