@@ -1,0 +1,151 @@
+//! SIFT keypoints and descriptors (Lowe 2004), for the high level's SIFT fingerprints
+//! (thesis §5.2, eq. 5.7: `(uL, vL, x_rob, y_rob, z_rob, δ[128])`).
+//!
+//! Pipeline: Gaussian scale space and DoG ([`pyramid`], §3), 3 × 3 × 3 extrema refined by
+//! the quadratic fit with contrast and edge rejection ([`extrema`], §4), 36-bin orientation
+//! histograms ([`orientation`], §5), the 4 × 4 × 8 descriptor ([`descriptor`], §6) and
+//! nearest-neighbour matching with the ratio test ([`matching`], §7.1).
+//!
+//! Conventions: input pixel centres at integers, x right, y down; angles in radians in those
+//! axes (`atan2(dy, dx)`, so counter-clockwise on the screen is negative), `[0, 2π)`;
+//! `scale_px` is the keypoint σ in input pixels (OpenCV's `KeyPoint::size` is `2·σ`).
+//! Defaults follow OpenCV's `SIFT_create()` except that the first octave is the input
+//! itself, not the input up-sampled ×2: at 320 × 240 that is 4× less work and keeps the
+//! features the high level matches (σ ≥ 1.6 px); set [`SiftParams::upsample`] for the
+//! finer scales.
+
+mod descriptor;
+mod extrema;
+mod matching;
+mod orientation;
+mod pyramid;
+
+pub use descriptor::DESCRIPTOR_LEN;
+pub use matching::{match_descriptors, squared_distance};
+
+use super::GrayImage;
+use nalgebra::Vector2;
+use orientation::GradientMap;
+
+/// Detector and descriptor parameters (OpenCV names in brackets).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SiftParams {
+    /// Scales per octave `s` (`nOctaveLayers`, 3); values below 1 are taken as 1.
+    pub scales_per_octave: u32,
+    /// Base blur `σ₀` of each octave in octave pixels (`sigma`, 1.6).
+    pub sigma: f32,
+    /// Blur already in the input, in input pixels (0.5, §3.3).
+    pub assumed_blur: f32,
+    /// `T`: an extremum is kept when `|D(x̂)| ≥ T/s` on `[0, 1]` intensities
+    /// (`contrastThreshold`, 0.04).
+    pub contrast_threshold: f32,
+    /// `r`: principal curvature ratio limit (`edgeThreshold`, 10).
+    pub edge_threshold: f32,
+    /// Keep only this many features, strongest `response` first (`nfeatures`, none).
+    pub max_features: Option<usize>,
+    /// First octave from the input up-sampled ×2 (OpenCV's default, `true`); here `false`.
+    pub upsample: bool,
+}
+
+impl Default for SiftParams {
+    fn default() -> Self {
+        Self {
+            scales_per_octave: 3,
+            sigma: 1.6,
+            assumed_blur: 0.5,
+            contrast_threshold: 0.04,
+            edge_threshold: 10.0,
+            max_features: None,
+            upsample: false,
+        }
+    }
+}
+
+/// A keypoint with its descriptor. A location with several dominant orientations gives one
+/// feature per orientation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SiftFeature {
+    /// Position in input pixels `(x, y)`.
+    pub px: Vector2<f64>,
+    /// σ of the keypoint in input pixels, `σ₀·2^(o + (layer + x̂_σ)/s)`.
+    pub scale_px: f32,
+    /// Dominant gradient direction, radians in `[0, 2π)` (image axes, y down).
+    pub orientation_rad: f32,
+    /// `|D(x̂)|` on `[0, 1]` intensities (eq. 3).
+    pub response: f32,
+    /// Octave `o`: its pixels are `2^o` input pixels (`−1` when up-sampled).
+    pub octave: i32,
+    /// The 128-d descriptor, index `(row·4 + col)·8 + orientation bin`.
+    pub descriptor: [u8; DESCRIPTOR_LEN],
+}
+
+/// SIFT features of `img`, strongest `response` first.
+pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeature> {
+    let s = params.scales_per_octave.max(1) as usize;
+    if img.width < 8 || img.height < 8 {
+        return Vec::new();
+    }
+    let octaves = pyramid::build(
+        img,
+        &pyramid::PyramidSpec {
+            scales_per_octave: s,
+            sigma: params.sigma,
+            assumed_blur: params.assumed_blur,
+            upsample: params.upsample,
+        },
+    );
+    let extrema = extrema::find(
+        &octaves,
+        &extrema::ExtremaSpec {
+            scales_per_octave: s,
+            sigma: params.sigma,
+            contrast_threshold: params.contrast_threshold,
+            edge_threshold: params.edge_threshold,
+        },
+    );
+    // Gradient maps of the Gaussian levels that hold keypoints, built once each.
+    let levels = s + 3;
+    let mut grads: Vec<Option<GradientMap>> = vec![None; octaves.len() * levels];
+    let mut oriented: Vec<(usize, f32)> = Vec::with_capacity(extrema.len() * 5 / 4);
+    let mut angles = Vec::with_capacity(4);
+    let mut keys = Vec::with_capacity(extrema.len());
+    for (ei, e) in extrema.iter().enumerate() {
+        let k = e.octave * levels + e.layer;
+        if grads[k].is_none() {
+            grads[k] = Some(orientation::gradient_map(&octaves[e.octave].gauss[e.layer]));
+        }
+        keys.push(k);
+        angles.clear();
+        if let Some(g) = grads[k].as_ref() {
+            orientation::orientations(g, e.x, e.y, e.sigma_octave, &mut angles);
+        }
+        oriented.extend(angles.iter().map(|&a| (ei, a)));
+    }
+    oriented.sort_by(|a, b| extrema[b.0].response.total_cmp(&extrema[a.0].response));
+    if let Some(n) = params.max_features {
+        oriented.truncate(n);
+    }
+    oriented
+        .iter()
+        .filter_map(|&(ei, angle)| {
+            let e = &extrema[ei];
+            let g = grads[keys[ei]].as_ref()?;
+            let step = octaves[e.octave].step();
+            Some(SiftFeature {
+                px: Vector2::new(f64::from(e.x * step), f64::from(e.y * step)),
+                scale_px: e.sigma_octave * step,
+                orientation_rad: angle,
+                response: e.response,
+                octave: octaves[e.octave].index,
+                descriptor: descriptor::describe(g, e.x, e.y, e.sigma_octave, angle),
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod testscene;
+
+#[cfg(test)]
+#[path = "sift_tests.rs"]
+mod tests;
