@@ -6,7 +6,10 @@
 //!   ──Cycle (bounded 4, try_send: a stale cycle is dropped and counted)──▶ outputs::nmea_port
 //! ```
 //! `navgate replay` ([`replay_dataset`]): a frame-decoding thread feeds the SLAM on the calling
-//! thread through a bounded queue.
+//! thread through a bounded queue; with the high level, a `navgate-graph` worker
+//! ([`GraphWorker`]) takes the fingerprint nodes and SIFT fingerprints (bounded
+//! [`GRAPH_QUEUE`]; a node is never dropped, a SIFT fingerprint is when the worker lags) and
+//! sends back MLR's corrected node poses, which the frame loop picks up without waiting.
 //!
 //! A regular file as GPS input is replayed on the 9600-baud fake clock of
 //! [`crate::gateway::replay`] (deterministic, as fast as the machine goes).
@@ -17,8 +20,12 @@ use crate::nmea::NmeaStats;
 use crate::outputs::nmea_port::{Cycle, NmeaOutput, OutputCounters, OutputTarget};
 use crate::sensors::dataset::FrameSource;
 use crate::sensors::gps_serial::{spawn_gps_reader, GpsInputSpec, SourceEvent};
+use crate::slam::graph::Pose2;
+use crate::slam::highlevel::{GraphRequest, HighLevel, HighLevelFrame};
+use crate::slam::topo::{Odometry, SiftOutcome, Topo};
 use crate::slam::{LocalEstimate, LowLevel};
 use crate::time::Timestamp;
+use crate::vision::GrayImage;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -214,6 +221,124 @@ fn finish(
     }
 }
 
+/// Jobs queued for the graph worker (nodes come every ~10 m, SIFT fingerprints at turns).
+pub const GRAPH_QUEUE: usize = 64;
+
+/// What the frame loop hands the graph worker.
+enum GraphJob {
+    Node {
+        odometry: Odometry,
+        travelled_m: f64,
+    },
+    Sift {
+        node: usize,
+        left: GrayImage,
+        right: GrayImage,
+    },
+}
+
+/// The graph worker: [`Topo`] on its own thread.
+pub struct GraphWorker {
+    jobs: std::sync::mpsc::SyncSender<GraphJob>,
+    news: std::sync::mpsc::Receiver<SiftOutcome>,
+    handle: std::thread::JoinHandle<Topo>,
+    /// SIFT fingerprints dropped because the worker lagged.
+    pub sift_dropped: usize,
+    /// Every SIFT fingerprint's outcome, in order.
+    pub outcomes: Vec<SiftOutcome>,
+}
+
+impl GraphWorker {
+    /// Starts the `navgate-graph` thread around `topo`.
+    pub fn spawn(mut topo: Topo) -> Result<Self, PipelineError> {
+        let (jobs, job_rx) = std::sync::mpsc::sync_channel::<GraphJob>(GRAPH_QUEUE);
+        let (news_tx, news) = std::sync::mpsc::channel();
+        let handle = std::thread::Builder::new()
+            .name("navgate-graph".into())
+            .spawn(move || {
+                for job in job_rx {
+                    match job {
+                        GraphJob::Node {
+                            odometry,
+                            travelled_m,
+                        } => {
+                            topo.add_node(&odometry, travelled_m);
+                        }
+                        GraphJob::Sift { node, left, right } => {
+                            let _ = news_tx.send(topo.add_sift(node, &left, &right));
+                        }
+                    }
+                }
+                topo
+            })
+            .map_err(|e| PipelineError::Thread("graph", e))?;
+        Ok(Self {
+            jobs,
+            news,
+            handle,
+            sift_dropped: 0,
+            outcomes: Vec::new(),
+        })
+    }
+
+    /// Passes one frame's requests on: nodes always (blocking only if 64 are queued), SIFT
+    /// fingerprints only if there is room.
+    fn send(&mut self, requests: &[GraphRequest], left: &GrayImage, right: &GrayImage) {
+        for r in requests {
+            match *r {
+                GraphRequest::Node {
+                    odometry,
+                    travelled_m,
+                    ..
+                } => {
+                    let _ = self.jobs.send(GraphJob::Node {
+                        odometry,
+                        travelled_m,
+                    });
+                }
+                GraphRequest::Sift { node } => {
+                    let job = GraphJob::Sift {
+                        node,
+                        left: left.clone(),
+                        right: right.clone(),
+                    };
+                    if self.jobs.try_send(job).is_err() {
+                        self.sift_dropped += 1;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The latest correction that arrived since the last call, if any (never waits).
+    fn latest_correction(&mut self) -> Option<Vec<Pose2>> {
+        let mut latest = None;
+        while let Ok(o) = self.news.try_recv() {
+            if let Some(c) = &o.corrected {
+                latest = Some(c.clone());
+            }
+            self.outcomes.push(o);
+        }
+        latest
+    }
+
+    /// Lets the worker finish its queue and returns the final graph with every outcome.
+    pub fn finish(mut self) -> Result<(Topo, Vec<SiftOutcome>, usize), PipelineError> {
+        drop(self.jobs);
+        let topo = self.handle.join().map_err(|_| {
+            PipelineError::Thread("graph", std::io::Error::other("graph worker panicked"))
+        })?;
+        self.outcomes.extend(self.news.try_iter());
+        Ok((topo, self.outcomes, self.sift_dropped))
+    }
+}
+
+/// The high level of a replay: the frame-side [`HighLevel`] and its worker.
+pub struct HighLevelRun {
+    pub front: HighLevel,
+    pub worker: GraphWorker,
+}
+
 /// Frames decoded ahead of the SLAM in a replay.
 const REPLAY_FRAME_QUEUE: usize = 8;
 
@@ -229,10 +354,15 @@ pub struct ReplayCounts {
 /// frames into a bounded queue (blocking: a replay drops nothing) and the calling thread runs
 /// `slam` on each, so PNG decoding never counts in the SLAM's frame time. `on_estimate` sees (with the left image)
 /// every estimate in frame order.
+///
+/// With `high`, each estimate goes to the high level, its requests to the graph worker, a
+/// hand-over it asks for to `slam`, and the worker's corrections back to it; `on_estimate`
+/// then also gets the frame's [`HighLevelFrame`].
 pub fn replay_dataset(
     mut source: Box<dyn FrameSource>,
     slam: &mut LowLevel,
-    mut on_estimate: impl FnMut(&LocalEstimate, &crate::vision::GrayImage),
+    mut high: Option<&mut HighLevelRun>,
+    mut on_estimate: impl FnMut(&LocalEstimate, &GrayImage, Option<&HighLevelFrame>),
 ) -> Result<ReplayCounts, PipelineError> {
     let (tx, rx) = std::sync::mpsc::sync_channel(REPLAY_FRAME_QUEUE);
     let reader = std::thread::Builder::new()
@@ -251,7 +381,18 @@ pub fn replay_dataset(
             Ok(f) => {
                 let estimate = slam.step(&f.left, &f.right, f.t.as_secs_f64());
                 counts.frames += 1;
-                on_estimate(&estimate, &f.left);
+                let frame = high.as_deref_mut().map(|h| {
+                    if let Some(c) = h.worker.latest_correction() {
+                        h.front.apply_correction(&c);
+                    }
+                    let frame = h.front.on_estimate(&estimate);
+                    h.worker.send(&frame.requests, &f.left, &f.right);
+                    if frame.request_handover {
+                        slam.request_handover();
+                    }
+                    frame
+                });
+                on_estimate(&estimate, &f.left, frame.as_ref());
             }
             Err(e) => {
                 counts.bad_frames += 1;

@@ -104,6 +104,11 @@ pub struct ReplayArgs {
     /// Fuse the dataset's GPS log (`on`) or vision only (`off`).
     #[arg(long, value_enum, default_value = "off")]
     pub gps: replay::GpsMode,
+    /// The high level (`on`): fingerprint sub-maps every 10 m, SIFT fingerprints at turns,
+    /// loop closing and MLR on a worker; also writes RUNDIR/corrected/trajectory.csv (every
+    /// frame through its sub-map's finally corrected origin) and RUNDIR/loops.csv.
+    #[arg(long, value_enum, default_value = "off")]
+    pub loops: replay::LoopsMode,
     /// Run folder for trajectory.csv and timing.csv (default: DATASET/runs/replay).
     #[arg(long, value_name = "RUNDIR")]
     pub out: Option<PathBuf>,

@@ -8,9 +8,14 @@
 
 use super::ReplayArgs;
 use crate::eval::{write_trajectory_csv, Source, TrajectoryRow};
-use crate::pipeline::replay_dataset;
+use crate::pipeline::{replay_dataset, GraphWorker, HighLevelRun};
 use crate::sensors::dataset::{open_dataset, write_rgb_png};
+use crate::slam::fingerprint::FingerprintConfig;
+use crate::slam::graph::Pose2;
+use crate::slam::highlevel::{GraphRequest, HighLevel, HighLevelFrame};
+use crate::slam::loop_closure::LoopConfig;
 use crate::slam::overlay::overlay;
+use crate::slam::topo::{SiftOutcome, Topo};
 use crate::slam::{LocalEstimate, LowLevel, LowLevelConfig};
 use crate::vision::GrayImage;
 use anyhow::{bail, Context};
@@ -43,6 +48,13 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.min_visible {
         cfg.min_visible = n;
     }
+    let loops = args.loops == LoopsMode::On;
+    let fingerprints = FingerprintConfig::default();
+    if loops {
+        // The high level's nodes are the sub-maps' origins (thesis §5.1).
+        cfg.submap_length_m = fingerprints.ordinary_spacing_m;
+        cfg.handover_coupling = crate::slam::HandoverCoupling::Full;
+    }
     if !args.slam.is_empty() {
         cfg = with_overrides(&cfg, &args.slam)?;
     }
@@ -55,6 +67,18 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot create {}", out_dir.display()))?;
 
     let mut slam = LowLevel::new(rig, cfg, dashboard_rows);
+    let mut high = if loops {
+        let topo = Topo::new(rig, slam.init_params(), LoopConfig::default());
+        Some(HighLevelRun {
+            front: HighLevel::new(fingerprints),
+            worker: GraphWorker::spawn(topo)?,
+        })
+    } else {
+        None
+    };
+    // Per frame with the high level: (t, node, node_from_vehicle) for the corrected map.
+    let mut local_rows: Vec<(f64, usize, Pose2, f64, f64)> = Vec::new();
+    let mut node_times: Vec<f64> = vec![0.0];
     let mut rows: Vec<TrajectoryRow> = Vec::with_capacity(frames_total.unwrap_or(0));
     let mut timing = String::from(TIMING_HEADER);
     timing.push('\n');
@@ -70,7 +94,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     }
     let patch_size = slam.config().patch_size;
     let mut overlay_error: Option<anyhow::Error> = None;
-    let counts = replay_dataset(source, &mut slam, |e: &LocalEstimate, left: &GrayImage| {
+    let on_estimate = |e: &LocalEstimate, left: &GrayImage, hl: Option<&HighLevelFrame>| {
         if args
             .overlay_every
             .is_some_and(|n| n > 0 && e.frame % n == 0)
@@ -81,7 +105,21 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
                 overlay_error.get_or_insert(err.into());
             }
         }
-        rows.push(trajectory_row(e));
+        match hl {
+            Some(f) => {
+                for r in &f.requests {
+                    if let GraphRequest::Node { .. } = r {
+                        node_times.push(e.t_s);
+                    }
+                }
+                let row = world_row(e, &f.world_from_vehicle);
+                let local =
+                    Pose2::from_vector(&crate::slam::handover::planar_pose(&e.submap_from_vehicle));
+                local_rows.push((e.t_s, f.node, local, row.sigma_e_m, row.sigma_n_m));
+                rows.push(row);
+            }
+            None => rows.push(trajectory_row(e)),
+        }
         let t = &e.times;
         let _ = writeln!(
             timing,
@@ -118,7 +156,16 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         if args.progress && e.frame % 300 == 0 {
             eprint!("\rreplay: frame {} ", e.frame);
         }
-    })?;
+    };
+    let counts = replay_dataset(source, &mut slam, high.as_mut(), on_estimate)?;
+    let graph_json = match high {
+        Some(h) => {
+            let (topo, outcomes, dropped) = h.worker.finish()?;
+            write_high_level(&out_dir, &topo, &outcomes, &local_rows, &node_times)?;
+            graph_summary(&topo, &outcomes, dropped)
+        }
+        None => serde_json::Value::Null,
+    };
     if args.progress {
         eprintln!();
     }
@@ -154,6 +201,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         // Σ NIS / Σ dof over all updates: ≈ 1 when `pixel_sigma` is the matcher's real noise.
         "nis_per_dof": (nis_dof > 0).then(|| nis_sum / nis_dof as f64),
         "lost_frames": lost_frames,
+        "high_level": graph_json,
         "wall_s": wall_s,
         "out": out_dir.display().to_string(),
     });
@@ -212,6 +260,102 @@ fn trajectory_row(e: &LocalEstimate) -> TrajectoryRow {
         sigma_n_m: c[(1, 1)].max(0.0).sqrt(),
         source: Source::Vision,
     }
+}
+
+/// A row of the world-frame trajectory (the high level's): σ from the low level's
+/// coupling-summed start-frame covariance.
+fn world_row(e: &LocalEstimate, world_from_vehicle: &Pose2) -> TrajectoryRow {
+    let c = &e.start_pose_covariance_planar;
+    TrajectoryRow {
+        t_s: e.t_s,
+        lat_deg: f64::NAN,
+        lon_deg: f64::NAN,
+        east_m: world_from_vehicle.x,
+        north_m: world_from_vehicle.z,
+        sigma_e_m: c[(0, 0)].max(0.0).sqrt(),
+        sigma_n_m: c[(1, 1)].max(0.0).sqrt(),
+        source: Source::Vision,
+    }
+}
+
+/// `RUNDIR/corrected/trajectory.csv` (each frame through its node's final pose) and
+/// `RUNDIR/loops.csv` (every loop attempt, with the nodes' times for scoring).
+fn write_high_level(
+    out_dir: &std::path::Path,
+    topo: &Topo,
+    outcomes: &[SiftOutcome],
+    local_rows: &[(f64, usize, Pose2, f64, f64)],
+    node_times: &[f64],
+) -> anyhow::Result<()> {
+    let nodes = topo.nodes();
+    let rows: Vec<TrajectoryRow> = local_rows
+        .iter()
+        .filter_map(|&(t_s, node, local, se, sn)| {
+            let w = nodes.get(node)?.compose(&local);
+            Some(TrajectoryRow {
+                t_s,
+                lat_deg: f64::NAN,
+                lon_deg: f64::NAN,
+                east_m: w.x,
+                north_m: w.z,
+                sigma_e_m: se,
+                sigma_n_m: sn,
+                source: Source::Vision,
+            })
+        })
+        .collect();
+    let dir = out_dir.join("corrected");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    write_trajectory_csv(&dir.join("trajectory.csv"), &rows)?;
+    let mut csv =
+        String::from("query,candidate,query_t,candidate_t,matches,score,pose_inliers,accepted\n");
+    let time = |k: usize| node_times.get(k).copied().unwrap_or(f64::NAN);
+    for a in outcomes.iter().flat_map(|o| &o.attempts) {
+        let _ = writeln!(
+            csv,
+            "{},{},{:.3},{:.3},{},{:.4},{},{}",
+            a.query,
+            a.candidate,
+            time(a.query),
+            time(a.candidate),
+            a.matches,
+            a.score,
+            a.pose_inliers,
+            u8::from(a.accepted)
+        );
+    }
+    let p = out_dir.join("loops.csv");
+    std::fs::write(&p, csv).with_context(|| format!("cannot write {}", p.display()))?;
+    Ok(())
+}
+
+/// The high level's figures for the replay's JSON.
+fn graph_summary(topo: &Topo, outcomes: &[SiftOutcome], dropped: usize) -> serde_json::Value {
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (!v.is_empty()).then(|| v[v.len() / 2])
+    };
+    let closed: Vec<&SiftOutcome> = outcomes.iter().filter(|o| o.corrected.is_some()).collect();
+    serde_json::json!({
+        "nodes": topo.nodes().len(),
+        "edges": topo.graph().edges.len(),
+        "sift_fingerprints": outcomes.len(),
+        "sift_dropped": dropped,
+        "loops_closed": closed.len(),
+        "median_keypoints": median(outcomes.iter().map(|o| o.keypoints as f64).collect()),
+        "median_sift_ms": median(outcomes.iter().map(|o| o.sift_ms).collect()),
+        "median_query_ms": median(outcomes.iter().map(|o| o.query_ms).collect()),
+        "max_query_ms": outcomes.iter().map(|o| o.query_ms).fold(0.0, f64::max),
+        "median_mlr_ms": median(closed.iter().map(|o| o.mlr_ms).collect()),
+        "max_mlr_ms": closed.iter().map(|o| o.mlr_ms).fold(0.0, f64::max),
+    })
+}
+
+/// `--loops`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LoopsMode {
+    On,
+    Off,
 }
 
 /// `--gps`.

@@ -54,6 +54,8 @@ pub struct LowLevel {
     /// Path length travelled in the current sub-map, metres, and the last position in it.
     travelled_m: f64,
     last_position_m: Vector3<f64>,
+    /// A hand-over asked for by the high level (a SIFT fingerprint is due).
+    handover_requested: bool,
 }
 
 fn ms_since(t: Instant) -> f64 {
@@ -94,7 +96,31 @@ impl LowLevel {
             start_covariance_planar: Matrix3::zeros(),
             travelled_m: 0.0,
             last_position_m: Vector3::zeros(),
+            handover_requested: false,
         }
+    }
+
+    /// The stereo matching of new landmarks (also used for the SIFT keypoints' 3D points).
+    pub fn init_params(&self) -> InitParams {
+        let cfg = &self.cfg;
+        InitParams {
+            patch_size: cfg.patch_size,
+            min_eigenvalue_sum: cfg.min_eigenvalue * (cfg.patch_size * cfg.patch_size) as f32,
+            depth_m: cfg.init_depth_m,
+            band_px: cfg.epipolar_band_px,
+            max_nssd: cfg.max_nssd,
+            max_reprojection_px: 1.5 * cfg.pixel_sigma,
+            uniqueness: cfg.stereo_uniqueness,
+            stereo_refine: cfg.stereo_refine,
+            camera_height_m: cfg.camera_height_m,
+            ground_band_m: cfg.ground_band_m,
+        }
+    }
+
+    /// Starts a new sub-map at the end of the next usable frame, whatever the distance
+    /// travelled (the high level's SIFT fingerprints start one).
+    pub fn request_handover(&mut self) {
+        self.handover_requested = true;
     }
 
     pub fn config(&self) -> &LowLevelConfig {
@@ -240,9 +266,11 @@ impl LowLevel {
         let position = self.ekf.vehicle().p_submap_m;
         self.travelled_m += (position - self.last_position_m).norm();
         self.last_position_m = position;
-        if self.cfg.submap_length_m <= 0.0 || self.travelled_m < self.cfg.submap_length_m {
+        let due = self.cfg.submap_length_m > 0.0 && self.travelled_m >= self.cfg.submap_length_m;
+        if !(due || self.handover_requested) {
             return None;
         }
+        self.handover_requested = false;
         let keep: Vec<bool> = statuses
             .iter()
             .map(|s| *s != LandmarkStatus::NotVisible)
@@ -357,18 +385,7 @@ impl LowLevel {
             return 0;
         }
         let (x_max, y_max) = (w - margin, bottom);
-        let params = InitParams {
-            patch_size: cfg.patch_size,
-            min_eigenvalue_sum: cfg.min_eigenvalue * (cfg.patch_size * cfg.patch_size) as f32,
-            depth_m: cfg.init_depth_m,
-            band_px: cfg.epipolar_band_px,
-            max_nssd: cfg.max_nssd,
-            max_reprojection_px: 1.5 * cfg.pixel_sigma,
-            uniqueness: cfg.stereo_uniqueness,
-            stereo_refine: cfg.stereo_refine,
-            camera_height_m: cfg.camera_height_m,
-            ground_band_m: cfg.ground_band_m,
-        };
+        let params = self.init_params();
         let xn_left = cfg.stereo_plane.then_some(&self.xn_left);
         let mut added = 0;
         let mut taken: Vec<Vector2<f64>> = occupied.to_vec();

@@ -19,6 +19,10 @@
 //!   summation of planar poses (eq. 5.1-5.3).
 //! - [`loop_closure`]: loop detection between SIFT fingerprints: search region, line
 //!   RANSAC score, planar relative pose from the keypoints' 3D points (§5.5).
+//! - [`highlevel`]: the frame-side high level: hand-overs become fingerprint nodes, turns
+//!   SIFT fingerprints, the vehicle placed in the world through its node.
+//! - [`topo`]: the fingerprint graph on its worker: SIFT fingerprints, loop detection, the
+//!   loop edge, MLR, the global uncertainty along the shortest path (§5.1-5.6).
 //! - [`overlay`]: the debug image, patches in the thesis's colours.
 //! - [`graph`]: 2D pose graphs of the high level: MLR, Gauss-Newton, linear correction,
 //!   rotation-first initialisation, g2o/TORO/iSAM formats (§5.6).
@@ -46,10 +50,12 @@ pub mod estimate;
 pub mod fingerprint;
 pub mod graph;
 pub mod handover;
+pub mod highlevel;
 pub mod init;
 pub mod loop_closure;
 pub mod lowlevel;
 pub mod overlay;
+pub mod topo;
 mod track;
 
 pub use config::{

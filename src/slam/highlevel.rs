@@ -1,0 +1,131 @@
+//! The high level's frame-side half (thesis §5.1-5.2): turns each hand-over into a fingerprint
+//! node, asks for a SIFT fingerprint after each turn, and places the vehicle in the world
+//! frame through its sub-map's node, `world_from_vehicle = world_from_node ∘ node_from_vehicle`
+//! (planar). The graph itself ([`super::topo::Topo`]) runs on a worker; its corrections come
+//! back as new node poses.
+
+use super::fingerprint::{FingerprintConfig, TurnDetector};
+use super::graph::Pose2;
+use super::handover::planar_pose;
+use super::lowlevel::LocalEstimate;
+use super::topo::Odometry;
+
+/// What the frame loop must pass to the graph worker after a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GraphRequest {
+    /// A new node (`node`) after a hand-over, `travelled_m` from the start.
+    Node {
+        node: usize,
+        odometry: Odometry,
+        travelled_m: f64,
+    },
+    /// Take node `node`'s SIFT fingerprint from this frame's stereo pair.
+    Sift { node: usize },
+}
+
+/// The frame loop's view of the graph.
+#[derive(Debug, Clone)]
+pub struct HighLevel {
+    turns: TurnDetector,
+    /// `world_from_node` as last known (corrected ones replaced, later ones re-chained).
+    world_from_node: Vec<Pose2>,
+    /// `odometry[k]`: node `k + 1` in node `k`.
+    odometry: Vec<Pose2>,
+    travelled_m: f64,
+    last_world: Option<Pose2>,
+    sift_due: bool,
+}
+
+/// One frame's high-level result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HighLevelFrame {
+    pub world_from_vehicle: Pose2,
+    /// The node the vehicle's sub-map starts at.
+    pub node: usize,
+    pub requests: Vec<GraphRequest>,
+    /// Ask the low level for a hand-over now (a SIFT fingerprint is due at the next node).
+    pub request_handover: bool,
+}
+
+impl HighLevel {
+    pub fn new(cfg: FingerprintConfig) -> Self {
+        Self {
+            turns: TurnDetector::new(cfg),
+            world_from_node: vec![Pose2::IDENTITY],
+            odometry: Vec::new(),
+            travelled_m: 0.0,
+            last_world: None,
+            sift_due: false,
+        }
+    }
+
+    /// Index of the current node.
+    pub fn node(&self) -> usize {
+        self.world_from_node.len() - 1
+    }
+
+    pub fn world_from_node(&self) -> &[Pose2] {
+        &self.world_from_node
+    }
+
+    /// Follows one low-level estimate (see the module doc).
+    pub fn on_estimate(&mut self, e: &LocalEstimate) -> HighLevelFrame {
+        let mut requests = Vec::new();
+        if let Some(h) = e.handover {
+            let z = planar(&h.previous_from_new);
+            let prev = self.node();
+            let world = self.world_from_node[prev].compose(&z);
+            self.world_from_node.push(world);
+            self.odometry.push(z);
+            let node = self.node();
+            requests.push(GraphRequest::Node {
+                node,
+                odometry: Odometry {
+                    previous_from_new: z,
+                    covariance: h.pose_covariance_planar,
+                },
+                travelled_m: self.travelled_m,
+            });
+            if self.sift_due {
+                self.sift_due = false;
+                requests.push(GraphRequest::Sift { node });
+            }
+        }
+        let node = self.node();
+        let world_from_vehicle =
+            self.world_from_node[node].compose(&planar(&e.submap_from_vehicle));
+        if let Some(last) = self.last_world {
+            self.travelled_m += (world_from_vehicle.translation() - last.translation()).norm();
+        }
+        self.last_world = Some(world_from_vehicle);
+        let turned = !e.lost && self.turns.update(e.t_s, world_from_vehicle.theta);
+        if turned {
+            self.sift_due = true;
+        }
+        HighLevelFrame {
+            world_from_vehicle,
+            node,
+            requests,
+            request_handover: turned,
+        }
+    }
+
+    /// Takes the graph worker's corrected `world_from_node` for nodes `0..corrected.len()`;
+    /// the nodes added since are re-chained from their odometry.
+    pub fn apply_correction(&mut self, corrected: &[Pose2]) {
+        let n = corrected.len().min(self.world_from_node.len());
+        self.world_from_node[..n].copy_from_slice(&corrected[..n]);
+        for k in n.max(1)..self.world_from_node.len() {
+            self.world_from_node[k] = self.world_from_node[k - 1].compose(&self.odometry[k - 1]);
+        }
+        self.last_world = None;
+    }
+}
+
+fn planar(pose: &nalgebra::Isometry3<f64>) -> Pose2 {
+    Pose2::from_vector(&planar_pose(pose))
+}
+
+#[cfg(test)]
+#[path = "highlevel_tests.rs"]
+mod tests;
