@@ -42,6 +42,18 @@ impl Default for MlrOptions {
     }
 }
 
+impl MlrOptions {
+    /// After one new edge: one relinearisation, at most three preconditioned V-cycles.
+    pub fn incremental() -> Self {
+        Self {
+            max_iterations: 1,
+            max_cycles: 3,
+            linear_tolerance: 1e-2,
+            ..Self::default()
+        }
+    }
+}
+
 /// An incremental MLR optimiser owning its graph. Node 0 is the gauge.
 #[derive(Debug, Clone)]
 pub struct Mlr {
