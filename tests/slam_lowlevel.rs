@@ -341,3 +341,45 @@ fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
     assert!(!gps.status.success());
     assert!(String::from_utf8_lossy(&gps.stderr).contains("--gps on"));
 }
+
+/// `--loops on` on the 12 s drive (92 m, one turn): nodes every 10 m of sub-map, the turn's
+/// SIFT fingerprint, the corrected trajectory and the loop logs written, JSON figures present.
+/// No revisit in 12 s, so no loop; the whole-loop figures are measured with `navgate eval` and
+/// `tools/loop-score.py` (README).
+#[test]
+fn replay_with_the_high_level_chains_sub_maps_and_writes_its_logs() {
+    let dir = dataset("city-loop", "12");
+    let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slam-replay-loops");
+    let _ = std::fs::remove_dir_all(&run);
+    let out = Command::new(env!("CARGO_BIN_EXE_navgate"))
+        .arg("replay")
+        .arg(&dir)
+        .args(["--loops", "on", "--out"])
+        .arg(&run)
+        .output()
+        .expect("runs navgate replay");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let json: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("a line")).expect("JSON last line");
+    let hl = &json["high_level"];
+    let nodes = hl["nodes"].as_u64().expect("nodes");
+    assert!((8..=11).contains(&nodes), "{nodes} nodes over ~92 m: {hl}");
+    assert_eq!(hl["edges"].as_u64(), Some(nodes - 1), "a chain, no loop: {hl}");
+    assert_eq!(hl["loops_closed"], 0);
+    let online = std::fs::read_to_string(run.join("trajectory.csv")).expect("trajectory.csv");
+    let corrected =
+        std::fs::read_to_string(run.join("corrected/trajectory.csv")).expect("corrected");
+    assert_eq!(online.lines().count(), 361);
+    // Without a loop the corrected map is the online one.
+    assert_eq!(online, corrected);
+    let sift = std::fs::read_to_string(run.join("sift.csv")).expect("sift.csv");
+    assert!(sift.starts_with("node,t,keypoints"));
+    assert!(std::fs::read_to_string(run.join("loops.csv"))
+        .expect("loops.csv")
+        .starts_with("query,candidate"));
+}

@@ -278,8 +278,9 @@ fn world_row(e: &LocalEstimate, world_from_vehicle: &Pose2) -> TrajectoryRow {
     }
 }
 
-/// `RUNDIR/corrected/trajectory.csv` (each frame through its node's final pose) and
-/// `RUNDIR/loops.csv` (every loop attempt, with the nodes' times for scoring).
+/// `RUNDIR/corrected/trajectory.csv` (each frame through its node's final pose),
+/// `RUNDIR/loops.csv` (every loop attempt, with the nodes' times for scoring) and
+/// `RUNDIR/sift.csv` (every SIFT fingerprint: node, time, keypoints, timings).
 fn write_high_level(
     out_dir: &std::path::Path,
     topo: &Topo,
@@ -325,6 +326,22 @@ fn write_high_level(
         );
     }
     let p = out_dir.join("loops.csv");
+    std::fs::write(&p, csv).with_context(|| format!("cannot write {}", p.display()))?;
+    let mut csv = String::from("node,t,keypoints,loop_closed,sift_ms,query_ms,mlr_ms\n");
+    for o in outcomes {
+        let _ = writeln!(
+            csv,
+            "{},{:.3},{},{},{:.3},{:.3},{:.3}",
+            o.node,
+            time(o.node),
+            o.keypoints,
+            u8::from(o.corrected.is_some()),
+            o.sift_ms,
+            o.query_ms,
+            o.mlr_ms
+        );
+    }
+    let p = out_dir.join("sift.csv");
     std::fs::write(&p, csv).with_context(|| format!("cannot write {}", p.display()))?;
     Ok(())
 }

@@ -35,6 +35,10 @@ pub struct FingerprintConfig {
     /// After a turn, the SIFT fingerprint is taken once the turn rate is below this, degrees
     /// per second (`γmin`).
     pub settle_rate_dps: f64,
+    /// Also a SIFT fingerprint once this far from the last one, metres (beyond the thesis,
+    /// which takes them only at turns; 0 = only at turns): loops then also close along the
+    /// straights.
+    pub sift_every_m: f64,
 }
 
 impl Default for FingerprintConfig {
@@ -46,6 +50,7 @@ impl Default for FingerprintConfig {
             turn_min_deg: 45.0,
             turn_window_s: 6.0,
             settle_rate_dps: 3.0,
+            sift_every_m: 0.0,
         }
     }
 }

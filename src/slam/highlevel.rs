@@ -34,6 +34,9 @@ pub struct HighLevel {
     travelled_m: f64,
     last_world: Option<Pose2>,
     sift_due: bool,
+    sift_every_m: f64,
+    /// Path length at the last SIFT request.
+    last_sift_m: f64,
 }
 
 /// One frame's high-level result.
@@ -56,6 +59,8 @@ impl HighLevel {
             travelled_m: 0.0,
             last_world: None,
             sift_due: false,
+            sift_every_m: cfg.sift_every_m,
+            last_sift_m: 0.0,
         }
     }
 
@@ -98,9 +103,13 @@ impl HighLevel {
             self.travelled_m += (world_from_vehicle.translation() - last.translation()).norm();
         }
         self.last_world = Some(world_from_vehicle);
-        let turned = !e.lost && self.turns.update(e.t_s, world_from_vehicle.theta);
+        let mut turned = !e.lost && self.turns.update(e.t_s, world_from_vehicle.theta);
+        let far =
+            self.sift_every_m > 0.0 && self.travelled_m - self.last_sift_m >= self.sift_every_m;
+        turned |= !e.lost && far && !self.sift_due;
         if turned {
             self.sift_due = true;
+            self.last_sift_m = self.travelled_m;
         }
         HighLevelFrame {
             world_from_vehicle,

@@ -62,7 +62,6 @@ fn drive(hl: &mut HighLevel) -> Vec<HighLevelFrame> {
             });
             submap_origin = pose;
             travelled_in_submap = 0.0;
-            requested = false;
         }
         let local = submap_origin.between(&pose);
         let f = hl.on_estimate(&estimate(t, &local, handover));

@@ -15,6 +15,11 @@ pub struct LoopConfig {
     pub search_sigma: f64,
     /// ... or within this many metres (the region never shrinks below it).
     pub min_search_radius_m: f64,
+    /// ... or within this fraction of the path travelled between the two fingerprints
+    /// (beyond the thesis): the low level's covariance is over-confident (its heading
+    /// especially), and on `city-loop` the 3σ region alone missed every revisit of the second
+    /// lap; 8 % is twice the vision-only drift measured there.
+    pub drift_radius_fraction: f64,
     /// Fingerprints taken in the last this many metres of travel are not candidates.
     pub exclude_recent_m: f64,
     /// Lowe's ratio test of the descriptor matches.
@@ -23,9 +28,11 @@ pub struct LoopConfig {
     pub m1: f64,
     pub m2: f64,
     pub m3: f64,
-    /// Accept a candidate whose score `P` reaches this. With `n ≥ m3` matches the first term
-    /// alone gives `m1 = 2/3`, so the threshold must lie above it: 0.8 asks for 40 % line
-    /// inliers among 40 matches or more.
+    /// Go on to the geometric check when the score `P` reaches this. On `city-loop` true
+    /// revisits had 23-26 matches, all on the line (`P = 2/3·23/40 + 1/3 = 0.72`), while any
+    /// 40 matches reach `2/3` whatever their lines: the score alone cannot separate them, so
+    /// it only orders the work and the geometric check (which needs `min_pose_inliers`
+    /// consistent 3D pairs) refuses a false loop.
     pub min_score: f64,
     /// Line RANSAC: inlier tolerance on the length (pixels at 320 px width) and the slope
     /// (degrees), and iterations.
@@ -52,12 +59,13 @@ impl Default for LoopConfig {
         Self {
             search_sigma: 3.0,
             min_search_radius_m: 15.0,
+            drift_radius_fraction: 0.08,
             exclude_recent_m: 60.0,
             match_ratio: 0.8,
             m1: 2.0 / 3.0,
             m2: 1.0 / 3.0,
             m3: 40.0,
-            min_score: 0.8,
+            min_score: 0.5,
             line_length_tol_px: 25.0,
             line_slope_tol_deg: 6.0,
             ransac_iterations: 200,
@@ -70,16 +78,21 @@ impl Default for LoopConfig {
     }
 }
 
-/// `(xy − c)ᵀ·Σ⁻¹·(xy − c) ≤ k²`, or `|xy − c| ≤ r_min`: whether a fingerprint at `xy` is
-/// a loop candidate of the current position `c` with planar covariance `Σ` (thesis §5.5).
+/// `(xy − c)ᵀ·Σ⁻¹·(xy − c) ≤ k²` (thesis §5.5), or `|xy − c| ≤ max(r_min, f·s)` with `s` the
+/// path travelled between them: whether a fingerprint at `xy` is a loop candidate of the
+/// current position `c` with planar covariance `Σ`.
 pub fn in_search_region(
     c: &Vector2<f64>,
     cov_xy: &Matrix2<f64>,
     xy: &Vector2<f64>,
+    path_between_m: f64,
     cfg: &LoopConfig,
 ) -> bool {
     let d = xy - c;
-    if d.norm() <= cfg.min_search_radius_m {
+    let radius = cfg
+        .min_search_radius_m
+        .max(cfg.drift_radius_fraction * path_between_m);
+    if d.norm() <= radius {
         return true;
     }
     cov_xy

@@ -130,7 +130,8 @@ fn consistent_lines_score_high_and_random_ones_low() {
         })
         .collect();
     let bad = line_score(&random, 320.0, &cfg, &mut rng);
-    assert!(bad.score < cfg.min_score, "{bad:?}");
+    assert!(bad.score < good.score - 0.2, "{bad:?}");
+    assert!(bad.inliers.len() < 12, "{bad:?}");
     assert_eq!(line_score(&[], 320.0, &cfg, &mut rng).score, 0.0);
 }
 
@@ -139,24 +140,18 @@ fn the_search_region_follows_the_covariance() {
     let cfg = LoopConfig::default();
     let c = Vector2::new(100.0, 50.0);
     let cov = Matrix2::new(400.0, 0.0, 0.0, 25.0); // σ 20 m east, 5 m north
-    assert!(in_search_region(&c, &cov, &Vector2::new(155.0, 50.0), &cfg));
-    assert!(!in_search_region(
-        &c,
-        &cov,
-        &Vector2::new(165.0, 50.0),
-        &cfg
-    ));
-    assert!(!in_search_region(
-        &c,
-        &cov,
-        &Vector2::new(100.0, 70.0),
-        &cfg
-    ));
-    // Never smaller than the minimum radius.
+    let at = |x: f64, z: f64| Vector2::new(x, z);
+    assert!(in_search_region(&c, &cov, &at(155.0, 50.0), 0.0, &cfg));
+    assert!(!in_search_region(&c, &cov, &at(165.0, 50.0), 0.0, &cfg));
+    assert!(!in_search_region(&c, &cov, &at(100.0, 70.0), 0.0, &cfg));
+    // Never smaller than the minimum radius, nor than the drift allowance of the path.
     assert!(in_search_region(
         &c,
         &Matrix2::zeros(),
-        &Vector2::new(110.0, 50.0),
+        &at(110.0, 50.0),
+        0.0,
         &cfg
     ));
+    assert!(!in_search_region(&c, &cov, &at(100.0, 70.0), 200.0, &cfg));
+    assert!(in_search_region(&c, &cov, &at(100.0, 70.0), 300.0, &cfg));
 }

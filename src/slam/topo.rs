@@ -36,6 +36,7 @@ pub struct LoopAttempt {
 /// What a SIFT fingerprint's processing gave.
 #[derive(Debug, Clone, Default)]
 pub struct SiftOutcome {
+    pub node: usize,
     pub keypoints: usize,
     pub attempts: Vec<LoopAttempt>,
     /// `world_from_node` of every node after MLR, when a loop was closed.
@@ -122,7 +123,10 @@ impl Topo {
     /// edge and runs MLR.
     pub fn add_sift(&mut self, node: usize, left: &GrayImage, right: &GrayImage) -> SiftOutcome {
         let t = Instant::now();
-        let detected = detect_and_describe(left, &self.sift);
+        // Contrast stretched first: a fingerprint in a tunnel or at dusk is as distinctive as
+        // one by day (SIFT's contrast threshold is absolute); the stereo match (NSSD) is
+        // gain-invariant and uses the images as they are.
+        let detected = detect_and_describe(&left.stretched(0.01, 0.99), &self.sift);
         let pairs = detected.iter().map(|f| (f.px, f.descriptor));
         let with_3d = keypoints_in_3d(&self.rig, left, right, pairs, &self.stereo);
         // keypoints_in_3d keeps the order and drops some: pair them back by pixel.
@@ -139,6 +143,7 @@ impl Topo {
             }
         }
         let mut out = SiftOutcome {
+            node,
             keypoints: features.len(),
             sift_ms: t.elapsed().as_secs_f64() * 1e3,
             ..SiftOutcome::default()
@@ -186,9 +191,11 @@ impl Topo {
         let here = world_q.translation();
         let mut best: Option<(usize, Pose2, Matrix3<f64>, usize)> = None;
         for c in &self.prints {
-            let recent = self.travelled_m[q.node] - self.travelled_m[c.node] < cfg.exclude_recent_m;
+            let between = self.travelled_m[q.node] - self.travelled_m[c.node];
             let there = self.nodes()[c.node].translation();
-            if recent || !in_search_region(&here, &cov_xy, &there, &cfg) {
+            if between < cfg.exclude_recent_m
+                || !in_search_region(&here, &cov_xy, &there, between, &cfg)
+            {
                 continue;
             }
             let matches = match_descriptors(&q.features, &c.features, cfg.match_ratio);

@@ -52,7 +52,9 @@ fn the_global_uncertainty_grows_along_the_chain_and_a_loop_takes_the_shorter_pat
     assert_eq!(traces[0], 0.0);
     // The heading's variance grows along the chain, the position's along the first side (it
     // shrinks again as the square brings the path back towards the start).
-    let heading: Vec<f64> = (0..=40).map(|k| topo.global_covariance(k)[(2, 2)]).collect();
+    let heading: Vec<f64> = (0..=40)
+        .map(|k| topo.global_covariance(k)[(2, 2)])
+        .collect();
     assert!(heading.windows(2).all(|w| w[1] > w[0]), "{heading:?}");
     assert!(traces[..=10].windows(2).all(|w| w[1] > w[0]), "{traces:?}");
     // Close the square: node 40 is node 0 seen again.

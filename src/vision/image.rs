@@ -47,6 +47,43 @@ impl GrayImage {
     }
 
     /// Bilinear sample at sub-pixel `(x, y)` (pixel centres at integers); `None` outside.
+    /// The grey levels stretched linearly so the `lo` and `hi` quantiles (e.g. 0.01 and
+    /// 0.99) become 0 and 255, clamped; unchanged when they are within 8 levels of each other
+    /// (a flat image has no contrast to restore).
+    pub fn stretched(&self, lo: f64, hi: f64) -> GrayImage {
+        let mut hist = [0usize; 256];
+        for &v in &self.data {
+            hist[usize::from(v)] += 1;
+        }
+        let n = self.data.len();
+        let quantile = |q: f64| {
+            let target = (q * n as f64) as usize;
+            let mut acc = 0;
+            for (v, &c) in hist.iter().enumerate() {
+                acc += c;
+                if acc > target {
+                    return v as f64;
+                }
+            }
+            255.0
+        };
+        let (a, b) = (quantile(lo), quantile(hi));
+        if b - a < 8.0 {
+            return self.clone();
+        }
+        let scale = 255.0 / (b - a);
+        let data = self
+            .data
+            .iter()
+            .map(|&v| ((f64::from(v) - a) * scale).round().clamp(0.0, 255.0) as u8)
+            .collect();
+        GrayImage {
+            width: self.width,
+            height: self.height,
+            data,
+        }
+    }
+
     pub fn sample_bilinear(&self, x: f64, y: f64) -> Option<f64> {
         if !(x >= 0.0
             && y >= 0.0
