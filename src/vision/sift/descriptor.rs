@@ -26,18 +26,54 @@ const CLAMP: f32 = 0.2;
 /// Scale of the normalised vector before rounding to `u8`.
 const TO_U8: f32 = 512.0;
 
+/// Per-row buffers of [`describe`], kept between calls.
+#[derive(Debug, Default)]
+pub(crate) struct Scratch {
+    r: Vec<f32>,
+    c: Vec<f32>,
+    o: Vec<f32>,
+    v: Vec<f32>,
+    wx: Vec<f32>,
+    wy: Vec<f32>,
+}
+
+impl Scratch {
+    fn reserve(&mut self, n: usize) {
+        for b in [&mut self.r, &mut self.c, &mut self.o, &mut self.v] {
+            if b.len() < n {
+                b.resize(n, 0.0);
+            }
+        }
+    }
+}
+
 /// Descriptor of the keypoint at octave position `(x, y)`, octave σ `sigma`, orientation
 /// `angle` (radians, image axes), from the gradients of its Gaussian level.
-pub(crate) fn describe(g: &GradientMap, x: f32, y: f32, sigma: f32, angle: f32) -> [u8; 128] {
+pub(crate) fn describe(
+    g: &GradientMap,
+    x: f32,
+    y: f32,
+    sigma: f32,
+    angle: f32,
+    scratch: &mut Scratch,
+) -> [u8; 128] {
     const D: usize = DESC_WIDTH;
     const N: usize = DESC_BINS;
     const HALF: f32 = 0.5 * (D as f32 + 1.0);
+    const SHIFT: f32 = 0.5 * D as f32 + 0.5;
+    const TOP: f32 = (D + 1) as f32 - 1e-4;
+    const ROW: usize = (D + 2) * (N + 2);
+    const LAST: usize = (D + 2) * ROW - ROW - (N + 2) - 2;
     let cell = CELL_FACTOR * sigma;
     let diag = ((g.w * g.w + g.h * g.h) as f32).sqrt();
     let r = (cell * std::f32::consts::SQRT_2 * HALF).round().min(diag) as isize;
     let (cx, cy) = (x.round() as isize, y.round() as isize);
-    let (mut wx, mut wy) = (Vec::new(), Vec::new());
     let weight_sigma = 0.5 * D as f32 * cell;
+    scratch.reserve(2 * r as usize + 1);
+    let (mut wx, mut wy) = (
+        std::mem::take(&mut scratch.wx),
+        std::mem::take(&mut scratch.wy),
+    );
     gaussian_weights(r, x - cx as f32, weight_sigma, &mut wx);
     gaussian_weights(r, y - cy as f32, weight_sigma, &mut wy);
     let (cos_t, sin_t) = (angle.cos() / cell, angle.sin() / cell);
@@ -67,27 +103,33 @@ pub(crate) fn describe(g: &GradientMap, x: f32, y: f32, sigma: f32, angle: f32) 
             continue;
         }
         let wrow = wy[(yy - cy + r) as usize];
-        let base = yy as usize * g.w;
-        for xx in x_lo..=x_hi {
-            let dx = xx as f32 - x;
-            let c_rot = dx * cos_t + dy * sin_t;
-            let r_rot = -dx * sin_t + dy * cos_t;
-            // Cell coordinates shifted by one (the histogram's guard cells): r + 1, c + 1.
-            let rbin = r_rot + (0.5 * D as f32 + 0.5);
-            let cbin = c_rot + (0.5 * D as f32 + 0.5);
-            if !(rbin > 0.0 && rbin < (D + 1) as f32 && cbin > 0.0 && cbin < (D + 1) as f32) {
-                continue;
-            }
-            let i = base + xx as usize;
-            let mut obin = (g.ori[i] - angle) * to_bin;
-            if obin < 0.0 {
-                obin += N as f32;
-            }
-            if obin >= N as f32 {
-                obin -= N as f32;
-            }
-            let v = wrow * wx[(xx - cx + r) as usize] * g.mag[i];
-            // ⌊·⌋ by truncation: rbin, cbin > 0 and obin ≥ 0.
+        let (i0, n) = (
+            yy as usize * g.w + x_lo as usize,
+            (x_hi - x_lo + 1) as usize,
+        );
+        let (ori, mag) = (&g.ori[i0..i0 + n], &g.mag[i0..i0 + n]);
+        let wxs = &wx[(x_lo - cx + r) as usize..(x_lo - cx + r) as usize + n];
+        // Pass 1, branch-free (vectorises): cell and orientation coordinates, weights. Rows and
+        // columns are shifted by one (guard cells) and clamped into [0, D + 1): a sample that
+        // rounding puts just outside lands, with its full weight, in a guard cell.
+        let (rb, cb) = (&mut scratch.r[..n], &mut scratch.c[..n]);
+        let (ob, vv) = (&mut scratch.o[..n], &mut scratch.v[..n]);
+        let dx0 = x_lo as f32 - x;
+        let (u0, v0) = (dx0 * cos_t + dy * sin_t, -dx0 * sin_t + dy * cos_t);
+        for k in 0..n {
+            let kf = k as f32;
+            let (c_rot, r_rot) = (u0 + kf * cos_t, v0 - kf * sin_t);
+            rb[k] = (r_rot + SHIFT).clamp(0.0, TOP);
+            cb[k] = (c_rot + SHIFT).clamp(0.0, TOP);
+            let o = (ori[k] - angle) * to_bin;
+            let o = if o < 0.0 { o + N as f32 } else { o };
+            ob[k] = if o >= N as f32 { o - N as f32 } else { o };
+            vv[k] = wrow * wxs[k] * mag[k];
+        }
+        // Pass 2: trilinear scatter, alternating histograms.
+        for k in 0..n {
+            let (rbin, cbin, obin, v) = (rb[k], cb[k], ob[k], vv[k]);
+            // ⌊·⌋ by truncation: all three are ≥ 0.
             let (r1, c1, o0) = (
                 rbin as i32 as usize,
                 cbin as i32 as usize,
@@ -96,25 +138,22 @@ pub(crate) fn describe(g: &GradientMap, x: f32, y: f32, sigma: f32, angle: f32) 
             let fr = rbin - r1 as f32;
             let fc = cbin - c1 as f32;
             let fo = obin - o0 as f32;
-            let idx = (r1 * (D + 2) + c1) * (N + 2) + o0;
+            // Never above its bound (the clamps above); the `min` lets the compiler drop
+            // the bounds checks below.
+            let idx = ((r1 * (D + 2) + c1) * (N + 2) + o0).min(LAST);
             let v1 = v * fr;
             let v0 = v - v1;
             let (v11, v01) = (v1 * fc, v0 * fc);
             let (v10, v00) = (v1 - v11, v0 - v01);
-            let row_step = (D + 2) * (N + 2);
-            let hist = &mut hists[(xx & 1) as usize];
-            for (off, vv) in [
-                (0, v00),
-                (N + 2, v01),
-                (row_step, v10),
-                (row_step + N + 2, v11),
-            ] {
+            let hist = &mut hists[k & 1];
+            for (off, vv) in [(0, v00), (N + 2, v01), (ROW, v10), (ROW + N + 2, v11)] {
                 let q = vv * fo;
                 hist[idx + off] += vv - q;
                 hist[idx + off + 1] += q;
             }
         }
     }
+    (scratch.wx, scratch.wy) = (wx, wy);
     let [mut hist, odd] = hists;
     hist.iter_mut().zip(&odd).for_each(|(a, b)| *a += b);
     finish(&hist)

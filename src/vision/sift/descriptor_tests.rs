@@ -25,7 +25,7 @@ fn norm(d: &[u8; 128]) -> f32 {
 fn gradients_along_the_keypoint_orientation_fill_bin_zero_of_every_cell() {
     let angle = 1.1f32;
     let g = map(80, 80, |_, _| (1.0, angle));
-    let d = describe(&g, 40.0, 40.0, 2.0, angle);
+    let d = describe(&g, 40.0, 40.0, 2.0, angle, &mut Scratch::default());
     let off_bin: u32 = d
         .iter()
         .enumerate()
@@ -46,7 +46,7 @@ fn a_dominant_cell_is_clamped_at_0_2_before_renormalising() {
         let near = x.abs_diff(40) <= 1 && y.abs_diff(40) <= 1;
         (if near { 100.0 } else { 0.1 }, 0.3)
     });
-    let d = describe(&g, 40.0, 40.0, 2.0, 0.0);
+    let d = describe(&g, 40.0, 40.0, 2.0, 0.0, &mut Scratch::default());
     let max = *d.iter().max().expect("128 values");
     // Without the clamp the centre bins would hold nearly all of the norm (≈ 255 after the
     // saturation); with it they are limited by the renormalised 0.2 share.
@@ -73,13 +73,15 @@ fn rotating_the_gradient_field_with_the_keypoint_keeps_the_descriptor() {
         )
     });
     let angle = 0.4f32;
-    let a = describe(&g, c as f32, c as f32, 2.5, angle);
+    let mut scratch = Scratch::default();
+    let a = describe(&g, c as f32, c as f32, 2.5, angle, &mut scratch);
     let b = describe(
         &r,
         c as f32,
         c as f32,
         2.5,
         angle + std::f32::consts::FRAC_PI_2,
+        &mut scratch,
     );
     let d2: u32 = a
         .iter()
@@ -87,7 +89,7 @@ fn rotating_the_gradient_field_with_the_keypoint_keeps_the_descriptor() {
         .map(|(&x, &y)| (i32::from(x) - i32::from(y)).pow(2) as u32)
         .sum();
     assert!(d2 <= 16, "d² {d2}");
-    let other = describe(&g, c as f32, c as f32, 2.5, angle + 0.7);
+    let other = describe(&g, c as f32, c as f32, 2.5, angle + 0.7, &mut scratch);
     let d2o: u32 = a
         .iter()
         .zip(&other)

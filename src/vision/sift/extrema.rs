@@ -41,35 +41,78 @@ pub(crate) struct ExtremaSpec {
     pub edge_threshold: f32,
 }
 
+/// `if` forms (not `f32::max`, which handles NaN) so that loops become packed max/min.
+#[inline(always)]
+fn mx(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+#[inline(always)]
+fn mn(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 /// All refined extrema of all octaves, in octave order then level then raster order.
+///
+/// Per row, a packed pass keeps the samples that pass `|D| > ½·T/s` and are the maximum (or
+/// minimum) of their own `3 × 3`; only those are compared with the 18 samples of the levels
+/// above and below.
 pub(crate) fn find(octaves: &[Octave], spec: &ExtremaSpec) -> Vec<Extremum> {
     let s = spec.scales_per_octave.max(1);
     let pre = 0.5 * spec.contrast_threshold / s as f32;
     let mut out = Vec::new();
-    let mut flags = Vec::new();
+    let (mut vmax, mut vmin, mut flags) = (Vec::new(), Vec::new(), Vec::new());
     for (oi, oct) in octaves.iter().enumerate() {
         let (w, h) = (oct.dog[0].w, oct.dog[0].h);
         if w < 2 * BORDER + 1 || h < 2 * BORDER + 1 {
             continue;
         }
-        let env: Vec<(Plane, Plane)> = oct.dog.iter().map(max_min_3x3).collect();
+        let n = w - 2 * BORDER;
         for layer in 1..=s {
-            let cur = &oct.dog[layer];
-            let (lo, mid, hi) = (&env[layer - 1], &env[layer], &env[layer + 1]);
+            let (below, cur, above) = (&oct.dog[layer - 1], &oct.dog[layer], &oct.dog[layer + 1]);
             for y in BORDER..h - BORDER {
-                let (a, b) = (y * w + BORDER, (y + 1) * w - BORDER);
-                let v = &cur.data[a..b];
-                let (max0, max1, max2) = (&lo.0.data[a..b], &mid.0.data[a..b], &hi.0.data[a..b]);
-                let (min0, min1, min2) = (&lo.1.data[a..b], &mid.1.data[a..b], &hi.1.data[a..b]);
+                // Columns BORDER − 1 … w − BORDER: the vertical max/min of rows y − 1 … y + 1.
+                let (up, row, down) = (cur.row(y - 1), cur.row(y), cur.row(y + 1));
+                let span = BORDER - 1..w - BORDER + 1;
+                let (up, mid, down) = (&up[span.clone()], &row[span.clone()], &down[span]);
+                vmax.clear();
+                vmin.clear();
+                vmax.extend(
+                    up.iter()
+                        .zip(mid)
+                        .zip(down)
+                        .map(|((&a, &b), &c)| mx(mx(a, b), c)),
+                );
+                vmin.extend(
+                    up.iter()
+                        .zip(mid)
+                        .zip(down)
+                        .map(|((&a, &b), &c)| mn(mn(a, b), c)),
+                );
+                let v = &row[BORDER..w - BORDER];
                 flags.clear();
-                flags.extend((0..b - a).map(|i| {
+                flags.extend((0..n).map(|i| {
+                    let (hi, lo) = (
+                        mx(mx(vmax[i], vmax[i + 1]), vmax[i + 2]),
+                        mn(mn(vmin[i], vmin[i + 1]), vmin[i + 2]),
+                    );
                     let v = v[i];
-                    let is_max = (v > pre) & (v >= max0[i]) & (v >= max1[i]) & (v >= max2[i]);
-                    let is_min = (v < -pre) & (v <= min0[i]) & (v <= min1[i]) & (v <= min2[i]);
-                    u8::from(is_max | is_min)
+                    u8::from(((v > pre) & (v >= hi)) | ((v < -pre) & (v <= lo)))
                 }));
                 for (k, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
-                    if let Some(e) = refine(oct, oi, layer, BORDER + k, y, spec) {
+                    let x = BORDER + k;
+                    if !beats_neighbours(below, above, x, y, v[k]) {
+                        continue;
+                    }
+                    if let Some(e) = refine(oct, oi, layer, x, y, spec) {
                         out.push(e);
                     }
                 }
@@ -79,61 +122,20 @@ pub(crate) fn find(octaves: &[Octave], spec: &ExtremaSpec) -> Vec<Extremum> {
     out
 }
 
-/// Maximum and minimum over each `3 × 3` neighbourhood (centre included), separably; the
-/// one-pixel border is left at zero (never read: candidates keep [`BORDER`] clear).
-fn max_min_3x3(p: &Plane) -> (Plane, Plane) {
-    // `if` forms (not `f32::max`, which handles NaN) so the loops become packed max/min.
-    #[inline(always)]
-    fn mx(a: f32, b: f32) -> f32 {
-        if a > b {
-            a
-        } else {
-            b
-        }
-    }
-    #[inline(always)]
-    fn mn(a: f32, b: f32) -> f32 {
-        if a < b {
-            a
-        } else {
-            b
-        }
-    }
-    let (w, h) = (p.w, p.h);
-    let (mut hmax, mut hmin) = (vec![0.0f32; w * h], vec![0.0f32; w * h]);
-    for y in 0..h {
-        let row = p.row(y);
-        let (rmax, rmin) = (
-            &mut hmax[y * w + 1..(y + 1) * w - 1],
-            &mut hmin[y * w + 1..(y + 1) * w - 1],
-        );
-        for (((a, b), c), (omax, omin)) in row
+/// `v` is ≥ (for `v > 0`; ≤ for `v < 0`) the 3 × 3 samples around `(x, y)` of both planes.
+fn beats_neighbours(below: &Plane, above: &Plane, x: usize, y: usize, v: f32) -> bool {
+    let w = below.w;
+    let rows = [(y - 1) * w + x - 1, y * w + x - 1, (y + 1) * w + x - 1];
+    let planes = [&below.data, &above.data];
+    if v > 0.0 {
+        planes
             .iter()
-            .zip(&row[1..])
-            .zip(&row[2..])
-            .zip(rmax.iter_mut().zip(rmin.iter_mut()))
-        {
-            *omax = mx(mx(*a, *b), *c);
-            *omin = mn(mn(*a, *b), *c);
-        }
+            .all(|p| rows.iter().all(|&i| p[i..i + 3].iter().all(|&q| v >= q)))
+    } else {
+        planes
+            .iter()
+            .all(|p| rows.iter().all(|&i| p[i..i + 3].iter().all(|&q| v <= q)))
     }
-    let (mut vmax, mut vmin) = (Plane::zeros(w, h), Plane::zeros(w, h));
-    for y in 1..h - 1 {
-        let (a, b, c) = ((y - 1) * w, y * w, (y + 1) * w);
-        let out = vmax.data[b..c]
-            .iter_mut()
-            .zip(&hmax[a..b])
-            .zip(&hmax[b..c])
-            .zip(&hmax[c..c + w]);
-        out.for_each(|(((o, &u), &m), &d)| *o = mx(mx(u, m), d));
-        let out = vmin.data[b..c]
-            .iter_mut()
-            .zip(&hmin[a..b])
-            .zip(&hmin[b..c])
-            .zip(&hmin[c..c + w]);
-        out.for_each(|(((o, &u), &m), &d)| *o = mn(mn(u, m), d));
-    }
-    (vmax, vmin)
 }
 
 /// Gradient `∂D/∂(x, y, σ)` and Hessian at an integer sample (central differences).

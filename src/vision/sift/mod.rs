@@ -125,6 +125,7 @@ pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeat
     if let Some(n) = params.max_features {
         oriented.truncate(n);
     }
+    let mut scratch = descriptor::Scratch::default();
     oriented
         .iter()
         .filter_map(|&(ei, angle)| {
@@ -137,7 +138,7 @@ pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeat
                 orientation_rad: angle,
                 response: e.response,
                 octave: octaves[e.octave].index,
-                descriptor: descriptor::describe(g, e.x, e.y, e.sigma_octave, angle),
+                descriptor: descriptor::describe(g, e.x, e.y, e.sigma_octave, angle, &mut scratch),
             })
         })
         .collect()

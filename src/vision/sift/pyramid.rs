@@ -132,13 +132,30 @@ fn taps<'a>(
     pair: impl Fn(usize) -> (&'a [f32], &'a [f32]),
     out: &mut [f32],
 ) {
+    let w = out.len();
     for (o, &c) in out.iter_mut().zip(centre) {
         *o = k[0] * c;
     }
-    for (i, &ki) in k.iter().enumerate().skip(1) {
-        let (a, b) = pair(i);
+    // Taps four at a time: one load and store of `out` per four pairs of loads.
+    let mut i = 1;
+    while i + 3 < k.len() {
+        let (k1, k2, k3, k4) = (k[i], k[i + 1], k[i + 2], k[i + 3]);
+        let ((a1, b1), (a2, b2)) = (pair(i), pair(i + 1));
+        let ((a3, b3), (a4, b4)) = (pair(i + 2), pair(i + 3));
+        let (a1, b1, a2, b2) = (&a1[..w], &b1[..w], &a2[..w], &b2[..w]);
+        let (a3, b3, a4, b4) = (&a3[..w], &b3[..w], &a4[..w], &b4[..w]);
+        for x in 0..w {
+            out[x] += k1 * (a1[x] + b1[x])
+                + k2 * (a2[x] + b2[x])
+                + k3 * (a3[x] + b3[x])
+                + k4 * (a4[x] + b4[x]);
+        }
+        i += 4;
+    }
+    for (j, &kj) in k.iter().enumerate().skip(i) {
+        let (a, b) = pair(j);
         for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
-            *o += ki * (a + b);
+            *o += kj * (a + b);
         }
     }
 }

@@ -52,7 +52,11 @@ fn blob_is_found_at_its_centre_and_scale() {
         );
         assert!((best.px - centre).norm() < 0.25, "position {:?}", best.px);
         let rel = f64::from(best.scale_px) / want;
-        assert!((0.95..1.05).contains(&rel), "σ {} want {want}", best.scale_px);
+        assert!(
+            (0.95..1.05).contains(&rel),
+            "σ {} want {want}",
+            best.scale_px
+        );
     }
 }
 
