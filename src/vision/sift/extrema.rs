@@ -98,15 +98,15 @@ pub(crate) fn find(octaves: &[Octave], spec: &ExtremaSpec) -> Vec<Extremum> {
                         .map(|((&a, &b), &c)| mn(mn(a, b), c)),
                 );
                 let v = &row[BORDER..w - BORDER];
-                flags.clear();
-                flags.extend((0..n).map(|i| {
-                    let (hi, lo) = (
-                        mx(mx(vmax[i], vmax[i + 1]), vmax[i + 2]),
-                        mn(mn(vmin[i], vmin[i + 1]), vmin[i + 2]),
-                    );
+                let (a0, a1, a2) = (&vmax[..n], &vmax[1..n + 1], &vmax[2..n + 2]);
+                let (b0, b1, b2) = (&vmin[..n], &vmin[1..n + 1], &vmin[2..n + 2]);
+                flags.resize(n, 0);
+                for i in 0..n {
+                    let hi = mx(mx(a0[i], a1[i]), a2[i]);
+                    let lo = mn(mn(b0[i], b1[i]), b2[i]);
                     let v = v[i];
-                    u8::from(((v > pre) & (v >= hi)) | ((v < -pre) & (v <= lo)))
-                }));
+                    flags[i] = u8::from(((v > pre) & (v >= hi)) | ((v < -pre) & (v <= lo)));
+                }
                 for (k, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
                     let x = BORDER + k;
                     if !beats_neighbours(below, above, x, y, v[k]) {

@@ -9,17 +9,15 @@ use super::SiftFeature;
 /// `Σ (aᵢ − bᵢ)²` over the 128 components.
 #[inline]
 pub fn squared_distance(a: &[u8; 128], b: &[u8; 128]) -> u32 {
-    // Chunks of 16 keep the i32 partial sums in vector registers.
-    let mut total = 0u32;
+    // Sixteen independent lanes of i16 differences: packed subtract and multiply-add.
+    let mut acc = [0i32; 16];
     for (ca, cb) in a.chunks_exact(16).zip(b.chunks_exact(16)) {
-        let mut s = 0i32;
-        for (&x, &y) in ca.iter().zip(cb) {
-            let d = i32::from(x) - i32::from(y);
-            s += d * d;
+        for i in 0..16 {
+            let d = i32::from(i16::from(ca[i]) - i16::from(cb[i]));
+            acc[i] += d * d;
         }
-        total += s as u32;
     }
-    total
+    acc.iter().sum::<i32>() as u32
 }
 
 /// The two smallest squared distances from `q` to `b` and the index of the smallest.

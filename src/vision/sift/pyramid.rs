@@ -87,12 +87,13 @@ fn reflect(i: isize, n: usize) -> usize {
     (if m >= n as isize { period - m } else { m }) as usize
 }
 
-/// Separable Gaussian blur of `src` into `dst` (resized to match): rows, then columns.
-pub(crate) fn blur(src: &Plane, sigma: f32, dst: &mut Plane) {
+/// Separable Gaussian blur of `src` into `dst` (resized to match): rows into `tmp`, then
+/// columns.
+pub(crate) fn blur(src: &Plane, sigma: f32, dst: &mut Plane, tmp: &mut Vec<f32>) {
     let (w, h) = (src.w, src.h);
     let k = gaussian_half_kernel(sigma);
     let r = k.len() - 1;
-    let mut tmp = Vec::with_capacity(w * h);
+    tmp.clear();
     let mut pad = vec![0.0f32; w + 2 * r];
     let mut out = vec![0.0f32; w];
     for y in 0..h {
@@ -113,6 +114,7 @@ pub(crate) fn blur(src: &Plane, sigma: f32, dst: &mut Plane) {
     dst.h = h;
     dst.data.clear();
     dst.data.reserve(w * h);
+    let tmp = &tmp[..];
     let line = |y: usize| &tmp[y * w..(y + 1) * w];
     for y in 0..h {
         let pair = |i: usize| {
@@ -244,8 +246,9 @@ pub(crate) fn build(img: &GrayImage, spec: &PyramidSpec) -> Vec<Octave> {
     let first = (spec.sigma * spec.sigma - in_blur * in_blur)
         .max(0.01)
         .sqrt();
-    let mut level0 = Plane::zeros(base.w, base.h);
-    blur(&base, first, &mut level0);
+    let mut tmp = Vec::with_capacity(base.w * base.h);
+    let mut level0 = Plane::zeros(0, 0);
+    blur(&base, first, &mut level0, &mut tmp);
     let sig = incremental_sigmas(s, spec.sigma);
     let n_oct = octave_count(img.width as usize, img.height as usize, spec.upsample);
     let mut octaves: Vec<Octave> = Vec::with_capacity(n_oct);
@@ -261,7 +264,7 @@ pub(crate) fn build(img: &GrayImage, spec: &PyramidSpec) -> Vec<Octave> {
         gauss.push(std::mem::replace(&mut level0, Plane::zeros(0, 0)));
         for &si in &sig[1..] {
             let mut next = Plane::zeros(0, 0);
-            blur(&gauss[gauss.len() - 1], si, &mut next);
+            blur(&gauss[gauss.len() - 1], si, &mut next, &mut tmp);
             gauss.push(next);
         }
         let dog = gauss

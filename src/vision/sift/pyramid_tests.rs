@@ -30,7 +30,7 @@ fn kernel_is_normalised_with_the_requested_sigma() {
 fn blur_of_an_impulse_is_the_separable_gaussian() {
     let (w, h, sigma) = (41, 37, 2.0f32);
     let mut out = Plane::zeros(0, 0);
-    blur(&impulse(w, h, 20, 18), sigma, &mut out);
+    blur(&impulse(w, h, 20, 18), sigma, &mut out, &mut Vec::new());
     let k = gaussian_half_kernel(sigma);
     for y in 0..h {
         for x in 0..w {
@@ -52,9 +52,9 @@ fn blurs_compose_by_adding_variances() {
     let (a, b) = (1.2f32, 1.6f32);
     let (mut once, mut twice, mut direct) =
         (Plane::zeros(0, 0), Plane::zeros(0, 0), Plane::zeros(0, 0));
-    blur(&src, a, &mut once);
-    blur(&once, b, &mut twice);
-    blur(&src, (a * a + b * b).sqrt(), &mut direct);
+    blur(&src, a, &mut once, &mut Vec::new());
+    blur(&once, b, &mut twice, &mut Vec::new());
+    blur(&src, (a * a + b * b).sqrt(), &mut direct, &mut Vec::new());
     let max_err = (16..48)
         .flat_map(|y| (16..48).map(move |x| (x, y)))
         .map(|(x, y)| (twice.at(x, y) - direct.at(x, y)).abs())
