@@ -12,7 +12,8 @@ Both detectors see the same PNG files and are scored by the same code:
                    Schmid 2005).
 Known mappings: Middlebury Motorcycle left -> right by its ground-truth disparity, and exact
 synthetic transforms (rotation, scale, blur, brightness) of KITTI 06 and Middlebury views.
-Timing: median per image of one detect-and-describe on one thread, wall and thread CPU time.
+Timing: median per image of one detect-and-describe on one thread, wall and thread CPU time,
+the detectors alternating for --rounds rounds (smallest median per image kept).
 
 Run (from the repository root, venv with opencv-python-headless and numpy):
   cargo build --release --example sift_dump
@@ -254,6 +255,7 @@ def main():
     ap.add_argument("--bin", default=os.path.join(root, "target", "release", "examples", "sift_dump"))
     ap.add_argument("--scratch", default="/work/scratch/sift-compare")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=2, help="timing rounds, detectors alternating")
     ap.add_argument("--upsample-too", action="store_true", help="also our up-sampled first octave")
     ap.add_argument("--native", action="store_true", help="also Middlebury at 741x500")
     args = ap.parse_args()
@@ -262,14 +264,24 @@ def main():
     names = sorted({p["a"] for p in pairs} | {p["b"] for p in pairs} | set(base_views))
     timed = set(base_views)
     detectors = {}
-    # Timed images first, one detector after the other, then the rest untimed.
-    for label, up in [("ours", False)] + ([("ours_up", True)] if args.upsample_too else []):
-        f1, t1 = run_ours(args.bin, img_dir, sorted(timed), args.repeats, up)
-        f2, _ = run_ours(args.bin, img_dir, sorted(set(names) - timed), 1, up)
-        detectors[label] = ({**f1, **f2}, t1)
-    f1, t1 = run_opencv(img_dir, sorted(timed), args.repeats)
-    f2, _ = run_opencv(img_dir, sorted(set(names) - timed), 1)
-    detectors["opencv"] = ({**f1, **f2}, t1)
+    modes = [("ours", False)] + ([("ours_up", True)] if args.upsample_too else [])
+    # Timed images: the detectors alternate for --rounds rounds (the machine is shared);
+    # per image the smallest median counts. Then the other images, untimed.
+    timing = {}
+    for _ in range(args.rounds):
+        for label, up in modes + [("opencv", None)]:
+            if up is None:
+                f, t = run_opencv(img_dir, sorted(timed), args.repeats)
+            else:
+                f, t = run_ours(args.bin, img_dir, sorted(timed), args.repeats, up)
+            detectors[label] = f
+            prev = timing.setdefault(label, t)
+            timing[label] = {n: tuple(map(min, prev[n], t[n])) for n in t}
+    rest = sorted(set(names) - timed)
+    for label, up in modes + [("opencv", None)]:
+        f = run_opencv(img_dir, rest, 1)[0] if up is None else run_ours(
+            args.bin, img_dir, rest, 1, up)[0]
+        detectors[label] = ({**detectors[label], **f}, timing[label])
     shapes = {n: cv2.imread(os.path.join(img_dir, n + ".png"), cv2.IMREAD_GRAYSCALE).shape
               for n in names}
     groups = {}

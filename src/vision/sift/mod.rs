@@ -1,18 +1,22 @@
 //! SIFT keypoints and descriptors (Lowe 2004), for the high level's SIFT fingerprints
 //! (thesis §5.2, eq. 5.7: `(uL, vL, x_rob, y_rob, z_rob, δ[128])`).
 //!
-//! Pipeline: Gaussian scale space and DoG ([`pyramid`], §3), 3 × 3 × 3 extrema refined by
-//! the quadratic fit with contrast and edge rejection ([`extrema`], §4), 36-bin orientation
-//! histograms ([`orientation`], §5), the 4 × 4 × 8 descriptor ([`descriptor`], §6) and
-//! nearest-neighbour matching with the ratio test ([`matching`], §7.1).
+//! Pipeline: Gaussian scale space and DoG (`pyramid`, §3), 3 × 3 × 3 extrema refined by
+//! the quadratic fit with contrast and edge rejection (`extrema`, §4), 36-bin orientation
+//! histograms (`orientation`, §5), the 4 × 4 × 8 descriptor (`descriptor`, §6) and
+//! nearest-neighbour matching with the ratio test (`matching`, §7.1).
 //!
 //! Conventions: input pixel centres at integers, x right, y down; angles in radians in those
 //! axes (`atan2(dy, dx)`, so counter-clockwise on the screen is negative), `[0, 2π)`;
 //! `scale_px` is the keypoint σ in input pixels (OpenCV's `KeyPoint::size` is `2·σ`).
 //! Defaults follow OpenCV's `SIFT_create()` except that the first octave is the input
-//! itself, not the input up-sampled ×2: at 320 × 240 that is 4× less work and keeps the
-//! features the high level matches (σ ≥ 1.6 px); set [`SiftParams::upsample`] for the
-//! finer scales.
+//! itself, not the input up-sampled ×2 ([`SiftParams::upsample`]). At 320 × 240 (KITTI 06,
+//! Middlebury; `tools/sift-compare`) the default takes ~6 ms on one core, about a quarter
+//! of OpenCV's ~26 ms, with ~160 features instead of ~650; its repeatability and matching
+//! score are within 10 % of OpenCV's except on KITTI under down-scaling (scale 0.5: 0.86 and
+//! 0.83 of OpenCV's; 0.7: 0.90, 0.87) and blur σ = 2 (0.89), where the features below
+//! σ ≈ 1.8 px that OpenCV finds are missing.
+//! `upsample = true` is within 6 % of OpenCV everywhere, at OpenCV's speed (~26 ms).
 
 mod descriptor;
 mod extrema;
@@ -43,7 +47,8 @@ pub struct SiftParams {
     pub edge_threshold: f32,
     /// Keep only this many features, strongest `response` first (`nfeatures`, none).
     pub max_features: Option<usize>,
-    /// First octave from the input up-sampled ×2 (OpenCV's default, `true`); here `false`.
+    /// First octave from the input up-sampled ×2, features down to σ ≈ 0.9 px (OpenCV's
+    /// default, `true`); here `false`, features from σ ≈ 1.8 px, ~4× faster.
     pub upsample: bool,
 }
 
