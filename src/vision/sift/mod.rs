@@ -11,12 +11,12 @@
 //! `scale_px` is the keypoint σ in input pixels (OpenCV's `KeyPoint::size` is `2·σ`).
 //! Defaults follow OpenCV's `SIFT_create()` except that the first octave is the input
 //! itself, not the input up-sampled ×2 ([`SiftParams::upsample`]). At 320 × 240 (KITTI 06,
-//! Middlebury; `tools/sift-compare`) the default takes ~6 ms on one core, about a quarter
-//! of OpenCV's ~26 ms, with ~160 features instead of ~650; its repeatability and matching
+//! Middlebury; `tools/sift-compare`) the default takes ~5 ms on one core, a fifth of
+//! OpenCV's ~25 ms, with ~160 features instead of ~670; its repeatability and matching
 //! score are within 10 % of OpenCV's except on KITTI under down-scaling (scale 0.5: 0.86 and
-//! 0.83 of OpenCV's; 0.7: 0.90, 0.87) and blur σ = 2 (0.89), where the features below
-//! σ ≈ 1.8 px that OpenCV finds are missing.
-//! `upsample = true` is within 6 % of OpenCV everywhere, at OpenCV's speed (~26 ms).
+//! 0.83 of OpenCV's; 0.7: 0.91, 0.88) and blur σ = 2 (0.89), where the features below
+//! σ ≈ 1.8 px that OpenCV finds are missing. `upsample = true` is within 6 % of OpenCV
+//! everywhere, at OpenCV's speed (~24 ms).
 
 mod descriptor;
 mod extrema;

@@ -8,7 +8,7 @@
 //! `(x, y)` of octave `o` sits at input pixel `(x·2^o, y·2^o)` exactly.
 //!
 //! Intensities are on `[0, 1]` (grey / 255). Blurs are separable with the kernel truncated at
-//! `4σ` and the border reflected without repeating the edge (`…, 2, 1 | 0, 1, 2, …`), as
+//! `round(4σ)` and the border reflected without repeating the edge (`…, 2, 1 | 0, 1, 2, …`), as
 //! OpenCV's `BORDER_REFLECT_101`.
 
 use crate::vision::GrayImage;
@@ -65,10 +65,11 @@ pub(crate) struct PyramidSpec {
     pub upsample: bool,
 }
 
-/// Half of a normalised Gaussian kernel: `k[0]` centre, `k[i]` at `±i`, radius `⌈4σ⌉`,
+/// Half of a normalised Gaussian kernel: `k[0]` centre, `k[i]` at `±i`, radius `round(4σ)`
+/// (OpenCV's `f32` kernel size `round(8σ + 1) | 1`),
 /// `k[0] + 2·Σ_{i≥1} k[i] = 1`.
 pub(crate) fn gaussian_half_kernel(sigma: f32) -> Vec<f32> {
-    let radius = (4.0 * sigma).ceil().max(1.0) as usize;
+    let radius = (4.0 * sigma).round().max(1.0) as usize;
     let inv = -0.5 / (sigma * sigma);
     let mut k: Vec<f32> = (0..=radius).map(|i| (inv * (i * i) as f32).exp()).collect();
     let sum = k[0] + 2.0 * k[1..].iter().sum::<f32>();

@@ -10,7 +10,7 @@ fn impulse(w: usize, h: usize, x: usize, y: usize) -> Plane {
 fn kernel_is_normalised_with_the_requested_sigma() {
     for sigma in [0.8f32, 1.226, 1.6, 3.09] {
         let k = gaussian_half_kernel(sigma);
-        assert_eq!(k.len() - 1, (4.0 * sigma).ceil() as usize);
+        assert_eq!(k.len() - 1, (4.0 * sigma).round() as usize);
         let sum = k[0] + 2.0 * k[1..].iter().sum::<f32>();
         let var: f32 = 2.0
             * k.iter()
