@@ -8,7 +8,7 @@
 //! `(x, y)` of octave `o` sits at input pixel `(x·2^o, y·2^o)` exactly.
 //!
 //! Intensities are on `[0, 1]` (grey / 255). Blurs are separable with the kernel truncated at
-//! `4σ` and the border reflected without repeating the edge (`…, 2, 1 | 0, 1, 2, …`), as
+//! `round(4σ)` and the border reflected without repeating the edge (`…, 2, 1 | 0, 1, 2, …`), as
 //! OpenCV's `BORDER_REFLECT_101`.
 
 use crate::vision::GrayImage;
@@ -65,10 +65,11 @@ pub(crate) struct PyramidSpec {
     pub upsample: bool,
 }
 
-/// Half of a normalised Gaussian kernel: `k[0]` centre, `k[i]` at `±i`, radius `⌈4σ⌉`,
+/// Half of a normalised Gaussian kernel: `k[0]` centre, `k[i]` at `±i`, radius `round(4σ)`
+/// (OpenCV's `f32` kernel size `round(8σ + 1) | 1`),
 /// `k[0] + 2·Σ_{i≥1} k[i] = 1`.
 pub(crate) fn gaussian_half_kernel(sigma: f32) -> Vec<f32> {
-    let radius = (4.0 * sigma).ceil().max(1.0) as usize;
+    let radius = (4.0 * sigma).round().max(1.0) as usize;
     let inv = -0.5 / (sigma * sigma);
     let mut k: Vec<f32> = (0..=radius).map(|i| (inv * (i * i) as f32).exp()).collect();
     let sum = k[0] + 2.0 * k[1..].iter().sum::<f32>();
@@ -87,12 +88,13 @@ fn reflect(i: isize, n: usize) -> usize {
     (if m >= n as isize { period - m } else { m }) as usize
 }
 
-/// Separable Gaussian blur of `src` into `dst` (resized to match): rows, then columns.
-pub(crate) fn blur(src: &Plane, sigma: f32, dst: &mut Plane) {
+/// Separable Gaussian blur of `src` into `dst` (resized to match): rows into `tmp`, then
+/// columns.
+pub(crate) fn blur(src: &Plane, sigma: f32, dst: &mut Plane, tmp: &mut Vec<f32>) {
     let (w, h) = (src.w, src.h);
     let k = gaussian_half_kernel(sigma);
     let r = k.len() - 1;
-    let mut tmp = Vec::with_capacity(w * h);
+    tmp.clear();
     let mut pad = vec![0.0f32; w + 2 * r];
     let mut out = vec![0.0f32; w];
     for y in 0..h {
@@ -113,6 +115,7 @@ pub(crate) fn blur(src: &Plane, sigma: f32, dst: &mut Plane) {
     dst.h = h;
     dst.data.clear();
     dst.data.reserve(w * h);
+    let tmp = &tmp[..];
     let line = |y: usize| &tmp[y * w..(y + 1) * w];
     for y in 0..h {
         let pair = |i: usize| {
@@ -132,13 +135,30 @@ fn taps<'a>(
     pair: impl Fn(usize) -> (&'a [f32], &'a [f32]),
     out: &mut [f32],
 ) {
+    let w = out.len();
     for (o, &c) in out.iter_mut().zip(centre) {
         *o = k[0] * c;
     }
-    for (i, &ki) in k.iter().enumerate().skip(1) {
-        let (a, b) = pair(i);
+    // Taps four at a time: one load and store of `out` per four pairs of loads.
+    let mut i = 1;
+    while i + 3 < k.len() {
+        let (k1, k2, k3, k4) = (k[i], k[i + 1], k[i + 2], k[i + 3]);
+        let ((a1, b1), (a2, b2)) = (pair(i), pair(i + 1));
+        let ((a3, b3), (a4, b4)) = (pair(i + 2), pair(i + 3));
+        let (a1, b1, a2, b2) = (&a1[..w], &b1[..w], &a2[..w], &b2[..w]);
+        let (a3, b3, a4, b4) = (&a3[..w], &b3[..w], &a4[..w], &b4[..w]);
+        for x in 0..w {
+            out[x] += k1 * (a1[x] + b1[x])
+                + k2 * (a2[x] + b2[x])
+                + k3 * (a3[x] + b3[x])
+                + k4 * (a4[x] + b4[x]);
+        }
+        i += 4;
+    }
+    for (j, &kj) in k.iter().enumerate().skip(i) {
+        let (a, b) = pair(j);
         for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
-            *o += ki * (a + b);
+            *o += kj * (a + b);
         }
     }
 }
@@ -227,8 +247,9 @@ pub(crate) fn build(img: &GrayImage, spec: &PyramidSpec) -> Vec<Octave> {
     let first = (spec.sigma * spec.sigma - in_blur * in_blur)
         .max(0.01)
         .sqrt();
-    let mut level0 = Plane::zeros(base.w, base.h);
-    blur(&base, first, &mut level0);
+    let mut tmp = Vec::with_capacity(base.w * base.h);
+    let mut level0 = Plane::zeros(0, 0);
+    blur(&base, first, &mut level0, &mut tmp);
     let sig = incremental_sigmas(s, spec.sigma);
     let n_oct = octave_count(img.width as usize, img.height as usize, spec.upsample);
     let mut octaves: Vec<Octave> = Vec::with_capacity(n_oct);
@@ -244,7 +265,7 @@ pub(crate) fn build(img: &GrayImage, spec: &PyramidSpec) -> Vec<Octave> {
         gauss.push(std::mem::replace(&mut level0, Plane::zeros(0, 0)));
         for &si in &sig[1..] {
             let mut next = Plane::zeros(0, 0);
-            blur(&gauss[gauss.len() - 1], si, &mut next);
+            blur(&gauss[gauss.len() - 1], si, &mut next, &mut tmp);
             gauss.push(next);
         }
         let dog = gauss
