@@ -369,7 +369,11 @@ fn replay_with_the_high_level_chains_sub_maps_and_writes_its_logs() {
     let hl = &json["high_level"];
     let nodes = hl["nodes"].as_u64().expect("nodes");
     assert!((8..=11).contains(&nodes), "{nodes} nodes over ~92 m: {hl}");
-    assert_eq!(hl["edges"].as_u64(), Some(nodes - 1), "a chain, no loop: {hl}");
+    assert_eq!(
+        hl["edges"].as_u64(),
+        Some(nodes - 1),
+        "a chain, no loop: {hl}"
+    );
     assert_eq!(hl["loops_closed"], 0);
     let online = std::fs::read_to_string(run.join("trajectory.csv")).expect("trajectory.csv");
     let corrected =
