@@ -113,7 +113,7 @@ fn tracks_a_rendered_street_drive() {
             assert_sane(&e, &slam);
             assert!(!e.lost || e.frame < 5, "{name}: lost at frame {}", e.frame);
             measured += e.measured;
-            if let Some(h) = e.handover {
+            if let Some(h) = &e.handover {
                 handovers += 1;
                 // The vehicle starts the new sub-map at its origin, the path goes on unbroken.
                 assert_eq!(h.submap, e.submap);

@@ -20,7 +20,7 @@ use super::state::{
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Vector3};
 
 /// The edge a hand-over leaves: where the new sub-map's origin is in the old one.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Handover {
     /// Index of the new sub-map (the first sub-map is 0).
     pub submap: u32,
@@ -30,6 +30,9 @@ pub struct Handover {
     pub pose_covariance_planar: Matrix3<f64>,
     /// Landmarks moved into the new sub-map.
     pub moved: usize,
+    /// Every landmark of the old sub-map at the hand-over, in its frame, metres (the map the
+    /// high level keeps with the old sub-map's node).
+    pub previous_landmarks_m: Vec<Vector3<f64>>,
 }
 
 impl Ekf {

@@ -37,6 +37,8 @@ pub struct HighLevel {
     sift_every_m: f64,
     /// Path length at the last SIFT request.
     last_sift_m: f64,
+    /// `landmarks_m[k]`: the landmarks of the sub-map that started at node `k`, in its frame.
+    landmarks_m: Vec<Vec<nalgebra::Vector3<f64>>>,
 }
 
 /// One frame's high-level result.
@@ -61,6 +63,7 @@ impl HighLevel {
             sift_due: false,
             sift_every_m: cfg.sift_every_m,
             last_sift_m: 0.0,
+            landmarks_m: vec![Vec::new()],
         }
     }
 
@@ -76,12 +79,14 @@ impl HighLevel {
     /// Follows one low-level estimate (see the module doc).
     pub fn on_estimate(&mut self, e: &LocalEstimate) -> HighLevelFrame {
         let mut requests = Vec::new();
-        if let Some(h) = e.handover {
+        if let Some(h) = &e.handover {
             let z = planar(&h.previous_from_new);
             let prev = self.node();
             let world = self.world_from_node[prev].compose(&z);
             self.world_from_node.push(world);
             self.odometry.push(z);
+            self.landmarks_m[prev] = h.previous_landmarks_m.clone();
+            self.landmarks_m.push(Vec::new());
             let node = self.node();
             requests.push(GraphRequest::Node {
                 node,
@@ -117,6 +122,29 @@ impl HighLevel {
             requests,
             request_handover: turned,
         }
+    }
+
+    /// The landmarks of every finished sub-map in the world frame through their node's current
+    /// pose, on the ground plane's level (eq. 5.21: the 2D correction back to 3D with height
+    /// 0): `p_w = (x, 0, z) + R_y(ψ)·p`, so MLR's corrections move them with their node.
+    pub fn world_landmarks(&self) -> Vec<nalgebra::Vector3<f64>> {
+        self.world_from_node
+            .iter()
+            .zip(&self.landmarks_m)
+            .flat_map(|(node, points)| {
+                let iso = nalgebra::Isometry3::from_parts(
+                    nalgebra::Translation3::new(node.x, 0.0, node.z),
+                    nalgebra::UnitQuaternion::from_axis_angle(
+                        &nalgebra::Vector3::y_axis(),
+                        -node.theta,
+                    ),
+                );
+                points
+                    .iter()
+                    .map(move |p| iso * nalgebra::Point3::from(*p))
+                    .map(|p| p.coords)
+            })
+            .collect()
     }
 
     /// Takes the graph worker's corrected `world_from_node` for nodes `0..corrected.len()`;

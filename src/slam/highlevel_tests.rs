@@ -34,10 +34,15 @@ fn estimate(t_s: f64, submap_from_vehicle: &Pose2, handover: Option<Handover>) -
     }
 }
 
+/// The one landmark each sub-map holds, in its frame.
+const LANDMARK: Vector3<f64> = Vector3::new(2.0, -0.5, 6.0);
+
 /// Drives a 40 m square (left turns) at 5 m/s, 30 Hz, handing over every 10 m of the low
-/// level's sub-map and when asked; returns the frames and the requests.
-fn drive(hl: &mut HighLevel) -> Vec<HighLevelFrame> {
+/// level's sub-map and when asked; returns the frames and each finished sub-map's landmark
+/// in the world.
+fn drive(hl: &mut HighLevel) -> (Vec<HighLevelFrame>, Vec<nalgebra::Point3<f64>>) {
     let mut frames = Vec::new();
+    let mut truth_landmarks = Vec::new();
     let mut submap_origin = Pose2::IDENTITY;
     let mut travelled_in_submap = 0.0;
     let mut requested = false;
@@ -59,7 +64,9 @@ fn drive(hl: &mut HighLevel) -> Vec<HighLevelFrame> {
                 previous_from_new: iso(&previous_from_new),
                 pose_covariance_planar: Matrix3::identity() * 0.01,
                 moved: 20,
+                previous_landmarks_m: vec![LANDMARK],
             });
+            truth_landmarks.push(iso(&submap_origin) * nalgebra::Point3::from(LANDMARK));
             submap_origin = pose;
             travelled_in_submap = 0.0;
         }
@@ -70,13 +77,19 @@ fn drive(hl: &mut HighLevel) -> Vec<HighLevelFrame> {
         requested = f.request_handover;
         frames.push(f);
     }
-    frames
+    (frames, truth_landmarks)
 }
 
 #[test]
 fn hand_overs_become_nodes_and_each_turn_a_sift_fingerprint_at_the_next_node() {
     let mut hl = HighLevel::new(FingerprintConfig::default());
-    let frames = drive(&mut hl);
+    let (frames, truth) = drive(&mut hl);
+    // Each finished sub-map's landmarks are placed through its node.
+    let world = hl.world_landmarks();
+    assert_eq!(world.len(), truth.len());
+    for (w, t) in world.iter().zip(&truth) {
+        assert!((w - t.coords).norm() < 1e-9, "{w:?} vs {t:?}");
+    }
     let nodes: Vec<usize> = frames
         .iter()
         .flat_map(|f| &f.requests)
@@ -114,6 +127,7 @@ fn a_correction_moves_the_nodes_and_the_later_ones_follow() {
     let mut hl = HighLevel::new(FingerprintConfig::default());
     drive(&mut hl);
     let before = hl.world_from_node().to_vec();
+    let landmarks_before = hl.world_landmarks();
     let n = before.len();
     assert!(n > 6);
     // The worker corrected the first n - 3 nodes by a shift of 1 m east.
@@ -124,5 +138,9 @@ fn a_correction_moves_the_nodes_and_the_later_ones_follow() {
     hl.apply_correction(&corrected);
     for (a, b) in hl.world_from_node().iter().zip(&before) {
         assert!((a.x - b.x - 1.0).abs() < 1e-9 && (a.z - b.z).abs() < 1e-9);
+    }
+    // The sub-maps' landmarks move with their nodes (eq. 5.21).
+    for (a, b) in hl.world_landmarks().iter().zip(&landmarks_before) {
+        assert!((a - b - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-9);
     }
 }

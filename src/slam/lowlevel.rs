@@ -282,6 +282,11 @@ impl LowLevel {
             .filter(|(_, k)| **k)
             .map(|(t, _)| t.id)
             .collect();
+        let previous_landmarks_m: Vec<Vector3<f64>> = self
+            .tracks
+            .iter()
+            .filter_map(|t| self.ekf.landmark(t.id))
+            .collect();
         let (previous_from_new, pose_covariance_planar) =
             self.ekf.hand_over(&moved, self.cfg.handover_coupling);
         let new_from_previous = previous_from_new.inverse();
@@ -316,6 +321,7 @@ impl LowLevel {
             previous_from_new,
             pose_covariance_planar,
             moved: moved.len(),
+            previous_landmarks_m,
         })
     }
 
