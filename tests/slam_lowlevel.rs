@@ -274,17 +274,15 @@ fn tracks_all_51_frames_of_the_real_kitti_clip() {
     assert!(err <= 0.02 * dist, "end error {err} m over {dist} m");
 }
 
-#[test]
-fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
-    let dir = dataset("city-loop", "12");
-    let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slam-replay-cli");
-    let _ = std::fs::remove_dir_all(&run);
+/// `navgate replay DIR --out RUN ARGS...` into a fresh RUN; its last line's JSON.
+fn replay_json(dir: &Path, run: &Path, args: &[&str]) -> serde_json::Value {
+    let _ = std::fs::remove_dir_all(run);
     let out = Command::new(env!("CARGO_BIN_EXE_navgate"))
         .arg("replay")
-        .arg(&dir)
+        .arg(dir)
         .arg("--out")
-        .arg(&run)
-        .args(["--timing", "--overlay-every", "100"])
+        .arg(run)
+        .args(args)
         .output()
         .expect("runs navgate replay");
     assert!(
@@ -293,8 +291,14 @@ fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
         String::from_utf8_lossy(&out.stderr)
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let json: serde_json::Value =
-        serde_json::from_str(stdout.lines().last().expect("a line")).expect("JSON last line");
+    serde_json::from_str(stdout.lines().last().expect("a line")).expect("JSON last line")
+}
+
+#[test]
+fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
+    let dir = dataset("city-loop", "12");
+    let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slam-replay-cli");
+    let json = replay_json(&dir, &run, &["--timing", "--overlay-every", "100"]);
     assert_eq!(json["frames"], 360);
     for key in [
         "median_frame_ms",
@@ -350,22 +354,7 @@ fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
 fn replay_with_the_high_level_chains_sub_maps_and_writes_its_logs() {
     let dir = dataset("city-loop", "12");
     let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slam-replay-loops");
-    let _ = std::fs::remove_dir_all(&run);
-    let out = Command::new(env!("CARGO_BIN_EXE_navgate"))
-        .arg("replay")
-        .arg(&dir)
-        .args(["--loops", "on", "--out"])
-        .arg(&run)
-        .output()
-        .expect("runs navgate replay");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let json: serde_json::Value =
-        serde_json::from_str(stdout.lines().last().expect("a line")).expect("JSON last line");
+    let json = replay_json(&dir, &run, &["--loops", "on"]);
     let hl = &json["high_level"];
     let nodes = hl["nodes"].as_u64().expect("nodes");
     assert!((8..=11).contains(&nodes), "{nodes} nodes over ~92 m: {hl}");

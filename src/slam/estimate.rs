@@ -81,3 +81,36 @@ pub enum FrameProblem {
     /// The frame time does not advance.
     TimeNotAdvancing,
 }
+
+#[cfg(test)]
+impl LocalEstimate {
+    /// An estimate at `t_s` with the given pose and hand-over, nothing else (for tests of what
+    /// consumes estimates).
+    pub(crate) fn for_test(
+        t_s: f64,
+        submap_from_vehicle: Isometry3<f64>,
+        handover: Option<super::handover::Handover>,
+        landmarks: Vec<LandmarkView>,
+    ) -> Self {
+        Self {
+            t_s,
+            frame: 0,
+            submap: 0,
+            start_from_submap: Isometry3::identity(),
+            start_pose_covariance_planar: Matrix3::zeros(),
+            handover,
+            submap_from_vehicle,
+            pose_covariance_planar: Matrix3::zeros(),
+            yaw_rad: super::state::yaw_rad(&submap_from_vehicle.rotation),
+            speed_mps: 0.0,
+            landmarks,
+            visible: 0,
+            measured: 0,
+            initialised: 0,
+            lost: false,
+            frame_problem: None,
+            times: TaskTimes::default(),
+            update: None,
+        }
+    }
+}

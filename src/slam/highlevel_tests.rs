@@ -12,26 +12,7 @@ fn iso(p: &Pose2) -> Isometry3<f64> {
 }
 
 fn estimate(t_s: f64, submap_from_vehicle: &Pose2, handover: Option<Handover>) -> LocalEstimate {
-    LocalEstimate {
-        t_s,
-        frame: 0,
-        submap: 0,
-        start_from_submap: Isometry3::identity(),
-        start_pose_covariance_planar: Matrix3::zeros(),
-        handover,
-        submap_from_vehicle: iso(submap_from_vehicle),
-        pose_covariance_planar: Matrix3::zeros(),
-        yaw_rad: submap_from_vehicle.theta,
-        speed_mps: 0.0,
-        landmarks: Vec::new(),
-        visible: 0,
-        measured: 0,
-        initialised: 0,
-        lost: false,
-        frame_problem: None,
-        times: TaskTimes::default(),
-        update: None,
-    }
+    LocalEstimate::for_test(t_s, iso(submap_from_vehicle), handover, Vec::new())
 }
 
 /// The one landmark each sub-map holds, in its frame.

@@ -95,26 +95,7 @@ mod tests {
     use nalgebra::{Isometry3, Matrix3, Vector2, Vector3};
 
     fn estimate(landmarks: Vec<LandmarkView>) -> LocalEstimate {
-        LocalEstimate {
-            t_s: 0.0,
-            frame: 0,
-            submap: 0,
-            start_from_submap: Isometry3::identity(),
-            start_pose_covariance_planar: Matrix3::zeros(),
-            handover: None,
-            submap_from_vehicle: Isometry3::identity(),
-            pose_covariance_planar: Matrix3::zeros(),
-            yaw_rad: 0.0,
-            speed_mps: 0.0,
-            landmarks,
-            visible: 0,
-            measured: 0,
-            initialised: 0,
-            lost: false,
-            frame_problem: None,
-            times: TaskTimes::default(),
-            update: None,
-        }
+        LocalEstimate::for_test(0.0, Isometry3::identity(), None, landmarks)
     }
 
     fn view(id: u32, status: LandmarkStatus, px: (f64, f64)) -> LandmarkView {
