@@ -1,5 +1,4 @@
 use super::*;
-use crate::slam::estimate::TaskTimes;
 use crate::slam::handover::Handover;
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 

@@ -90,9 +90,9 @@ pub fn overlay(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::slam::estimate::{LandmarkView, TaskTimes};
+    use crate::slam::estimate::LandmarkView;
     use crate::slam::state::LandmarkId;
-    use nalgebra::{Isometry3, Matrix3, Vector2, Vector3};
+    use nalgebra::{Isometry3, Vector2, Vector3};
 
     fn estimate(landmarks: Vec<LandmarkView>) -> LocalEstimate {
         LocalEstimate::for_test(0.0, Isometry3::identity(), None, landmarks)
