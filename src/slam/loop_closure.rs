@@ -41,6 +41,8 @@ pub struct LoopConfig {
     pub ransac_iterations: usize,
     /// Geometric check: stereo pixel noise of the keypoints, pixels; inliers within the 99 %
     /// χ²₂ gate (9.21); at least this many inliers, and this fraction of the line inliers.
+    /// 8 inliers: with 12 two of `bus-line`'s 16 morning-to-noon revisits (19 matches each)
+    /// failed; with 8 all 16 pass on `bus-line` and `city-loop` and none is false.
     pub keypoint_sigma_px: f64,
     pub min_pose_inliers: usize,
     pub min_pose_inlier_fraction: f64,
@@ -70,7 +72,7 @@ impl Default for LoopConfig {
             line_slope_tol_deg: 6.0,
             ransac_iterations: 200,
             keypoint_sigma_px: 1.0,
-            min_pose_inliers: 12,
+            min_pose_inliers: 8,
             min_pose_inlier_fraction: 0.3,
             height_tol_m: 0.3,
             max_depth_m: 25.0,
