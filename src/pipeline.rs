@@ -237,10 +237,20 @@ enum GraphJob {
     },
 }
 
+/// What the graph worker reports: a SIFT fingerprint's outcome (with MLR's first step after a
+/// loop), or a further step's correction while the loop converges.
+enum GraphNews {
+    Sift(SiftOutcome),
+    Refined(Vec<Pose2>),
+}
+
+/// The worker refines an unconverged loop correction after this long without a job.
+const GRAPH_IDLE: Duration = Duration::from_millis(5);
+
 /// The graph worker: [`Topo`] on its own thread.
 pub struct GraphWorker {
     jobs: std::sync::mpsc::SyncSender<GraphJob>,
-    news: std::sync::mpsc::Receiver<SiftOutcome>,
+    news: std::sync::mpsc::Receiver<GraphNews>,
     handle: std::thread::JoinHandle<Topo>,
     /// SIFT fingerprints dropped because the worker lagged.
     pub sift_dropped: usize,
@@ -255,21 +265,25 @@ impl GraphWorker {
         let (news_tx, news) = std::sync::mpsc::channel();
         let handle = std::thread::Builder::new()
             .name("navgate-graph".into())
-            .spawn(move || {
-                for job in job_rx {
-                    match job {
-                        GraphJob::Node {
-                            odometry,
-                            travelled_m,
-                        } => {
-                            topo.add_node(&odometry, travelled_m);
-                        }
-                        GraphJob::Sift { node, left, right } => {
-                            let _ = news_tx.send(topo.add_sift(node, &left, &right));
+            .spawn(move || loop {
+                use std::sync::mpsc::RecvTimeoutError;
+                match job_rx.recv_timeout(GRAPH_IDLE) {
+                    Ok(GraphJob::Node {
+                        odometry,
+                        travelled_m,
+                    }) => {
+                        topo.add_node(&odometry, travelled_m);
+                    }
+                    Ok(GraphJob::Sift { node, left, right }) => {
+                        let _ = news_tx.send(GraphNews::Sift(topo.add_sift(node, &left, &right)));
+                    }
+                    Err(RecvTimeoutError::Timeout) => {
+                        if let Some(nodes) = topo.refine() {
+                            let _ = news_tx.send(GraphNews::Refined(nodes));
                         }
                     }
+                    Err(RecvTimeoutError::Disconnected) => break topo,
                 }
-                topo
             })
             .map_err(|e| PipelineError::Thread("graph", e))?;
         Ok(Self {
@@ -313,11 +327,16 @@ impl GraphWorker {
     /// The latest correction that arrived since the last call, if any (never waits).
     fn latest_correction(&mut self) -> Option<Vec<Pose2>> {
         let mut latest = None;
-        while let Ok(o) = self.news.try_recv() {
-            if let Some(c) = &o.corrected {
-                latest = Some(c.clone());
+        while let Ok(news) = self.news.try_recv() {
+            match news {
+                GraphNews::Sift(o) => {
+                    if let Some(c) = &o.corrected {
+                        latest = Some(c.clone());
+                    }
+                    self.outcomes.push(o);
+                }
+                GraphNews::Refined(nodes) => latest = Some(nodes),
             }
-            self.outcomes.push(o);
         }
         latest
     }
@@ -325,10 +344,15 @@ impl GraphWorker {
     /// Lets the worker finish its queue and returns the final graph with every outcome.
     pub fn finish(mut self) -> Result<(Topo, Vec<SiftOutcome>, usize), PipelineError> {
         drop(self.jobs);
-        let topo = self.handle.join().map_err(|_| {
+        let mut topo = self.handle.join().map_err(|_| {
             PipelineError::Thread("graph", std::io::Error::other("graph worker panicked"))
         })?;
-        self.outcomes.extend(self.news.try_iter());
+        topo.finish();
+        for news in self.news.try_iter() {
+            if let GraphNews::Sift(o) = news {
+                self.outcomes.push(o);
+            }
+        }
         Ok((topo, self.outcomes, self.sift_dropped))
     }
 }

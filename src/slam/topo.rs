@@ -64,6 +64,8 @@ pub struct Topo {
     travelled_m: Vec<f64>,
     prints: Vec<SiftPrint>,
     rng: SplitMix64,
+    /// A loop's correction is still converging ([`Topo::refine`]).
+    unconverged: bool,
 }
 
 impl Topo {
@@ -83,6 +85,7 @@ impl Topo {
             travelled_m: vec![0.0],
             prints: Vec::new(),
             rng: SplitMix64::new(0x700, 1),
+            unconverged: false,
         }
     }
 
@@ -167,7 +170,8 @@ impl Topo {
                 };
                 if self.mlr.add_edge(edge).is_ok() {
                     self.edge_covariance.push(covariance);
-                    self.mlr.update(&MlrOptions::default());
+                    self.mlr.update(&MlrOptions::incremental());
+                    self.unconverged = true;
                     out.corrected = Some(self.nodes().to_vec());
                 }
             }
@@ -175,6 +179,27 @@ impl Topo {
         }
         self.prints.push(query);
         out
+    }
+
+    /// One more incremental MLR step while the last loop's correction has not converged (the
+    /// worker calls it when idle): the corrected nodes if it moved them. A loop edge gets one
+    /// relinearisation at once (≤ a few ms) and the rest in these steps.
+    pub fn refine(&mut self) -> Option<Vec<Pose2>> {
+        if !self.unconverged {
+            return None;
+        }
+        let r = self.mlr.update(&MlrOptions::incremental());
+        let default_tolerance = MlrOptions::default().tolerance;
+        if r.initial_cost - r.final_cost <= default_tolerance * r.initial_cost {
+            self.unconverged = false;
+        }
+        (r.final_cost < r.initial_cost).then(|| self.nodes().to_vec())
+    }
+
+    /// MLR to convergence: the final map.
+    pub fn finish(&mut self) {
+        self.mlr.update(&MlrOptions::default());
+        self.unconverged = false;
     }
 
     /// The candidate with the most pose inliers among those that pass the line score and
