@@ -243,39 +243,43 @@ fn with_overrides(cfg: &LowLevelConfig, pairs: &[String]) -> anyhow::Result<LowL
         .map_err(|e: toml::de::Error| anyhow::anyhow!("--slam: {}", e.message()))
 }
 
-/// A vision-only row: ground-plane `(x, z)` of the left camera in the start frame (through the
-/// sub-map chain), σ from the coupling-summed planar covariance.
-fn trajectory_row(e: &LocalEstimate) -> TrajectoryRow {
-    let p = (e.start_from_submap * e.submap_from_vehicle)
-        .translation
-        .vector;
-    let c = &e.start_pose_covariance_planar;
+/// A vision-only row at `(east, north)` with σ `(σ_e, σ_n)`, no geodetic position.
+fn vision_row(t_s: f64, east_m: f64, north_m: f64, sigma_m: (f64, f64)) -> TrajectoryRow {
     TrajectoryRow {
-        t_s: e.t_s,
+        t_s,
         lat_deg: f64::NAN,
         lon_deg: f64::NAN,
-        east_m: p.x,
-        north_m: p.z,
-        sigma_e_m: c[(0, 0)].max(0.0).sqrt(),
-        sigma_n_m: c[(1, 1)].max(0.0).sqrt(),
+        east_m,
+        north_m,
+        sigma_e_m: sigma_m.0,
+        sigma_n_m: sigma_m.1,
         source: Source::Vision,
     }
 }
 
-/// A row of the world-frame trajectory (the high level's): σ from the low level's
-/// coupling-summed start-frame covariance.
-fn world_row(e: &LocalEstimate, world_from_vehicle: &Pose2) -> TrajectoryRow {
+/// `(σ_x, σ_z)` of the low level's coupling-summed start-frame planar covariance.
+fn start_sigma(e: &LocalEstimate) -> (f64, f64) {
     let c = &e.start_pose_covariance_planar;
-    TrajectoryRow {
-        t_s: e.t_s,
-        lat_deg: f64::NAN,
-        lon_deg: f64::NAN,
-        east_m: world_from_vehicle.x,
-        north_m: world_from_vehicle.z,
-        sigma_e_m: c[(0, 0)].max(0.0).sqrt(),
-        sigma_n_m: c[(1, 1)].max(0.0).sqrt(),
-        source: Source::Vision,
-    }
+    (c[(0, 0)].max(0.0).sqrt(), c[(1, 1)].max(0.0).sqrt())
+}
+
+/// A row of the low level alone: ground-plane `(x, z)` of the left camera in the start frame
+/// (through the sub-map chain).
+fn trajectory_row(e: &LocalEstimate) -> TrajectoryRow {
+    let p = (e.start_from_submap * e.submap_from_vehicle)
+        .translation
+        .vector;
+    vision_row(e.t_s, p.x, p.z, start_sigma(e))
+}
+
+/// A row of the world-frame trajectory (the high level's).
+fn world_row(e: &LocalEstimate, world_from_vehicle: &Pose2) -> TrajectoryRow {
+    vision_row(
+        e.t_s,
+        world_from_vehicle.x,
+        world_from_vehicle.z,
+        start_sigma(e),
+    )
 }
 
 /// `RUNDIR/corrected/trajectory.csv` (each frame through its node's final pose),
@@ -293,16 +297,7 @@ fn write_high_level(
         .iter()
         .filter_map(|&(t_s, node, local, se, sn)| {
             let w = nodes.get(node)?.compose(&local);
-            Some(TrajectoryRow {
-                t_s,
-                lat_deg: f64::NAN,
-                lon_deg: f64::NAN,
-                east_m: w.x,
-                north_m: w.z,
-                sigma_e_m: se,
-                sigma_n_m: sn,
-                source: Source::Vision,
-            })
+            Some(vision_row(t_s, w.x, w.z, (se, sn)))
         })
         .collect();
     let dir = out_dir.join("corrected");
