@@ -7,14 +7,27 @@ use navgate::slam::{LocalEstimate, LowLevel, LowLevelConfig};
 use navgate::vision::GrayImage;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::Mutex;
 
-/// A rendered dataset of `seconds` of `scenario` (written once per test binary run).
+/// A rendered dataset of `seconds` of `scenario`, written once per test binary run.
+///
+/// The tests run in parallel and several share one drive, so the render is serialised by a lock
+/// and written to a staging folder that is renamed into place: no test ever reads a dataset whose
+/// frames are still being written.
 fn dataset(scenario: &str, seconds: &str) -> PathBuf {
-    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("slam-{scenario}-{seconds}"));
+    static RENDER: Mutex<()> = Mutex::new(());
+    let _guard = RENDER.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let out = tmp.join(format!("slam-{scenario}-{seconds}"));
     if !out.join("dataset.toml").is_file() {
+        let staging = tmp.join(format!(
+            "slam-{scenario}-{seconds}.part-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&staging);
         let run = Command::new(env!("CARGO_BIN_EXE_navgate"))
             .args(["sim", "--scenario", scenario, "--seconds", seconds, "--out"])
-            .arg(&out)
+            .arg(&staging)
             .output()
             .expect("runs navgate sim");
         assert!(
@@ -22,6 +35,8 @@ fn dataset(scenario: &str, seconds: &str) -> PathBuf {
             "{}",
             String::from_utf8_lossy(&run.stderr)
         );
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::rename(&staging, &out).expect("move the rendered drive into place");
     }
     out
 }
