@@ -173,10 +173,18 @@ fn noisy(rng: &mut SplitMix64, px: &Vector4<f64>, sigma_px: f64) -> Vector4<f64>
     px + Vector4::from_fn(|_, _| sigma_px * rng.normal())
 }
 
-/// Planar NEES for frames 1..=FRAMES of one street run: truth and filter both use the turning
-/// motion model (the low level's default); `R` of a triangulated point is evaluated at the
-/// prediction, as the low level does (see [`triangulation_covariance_at`]).
-fn street_run(seed: u64, setup: Setup) -> Vec<f64> {
+/// What one street run gives.
+struct StreetRun {
+    /// Planar NEES for frames 1..=FRAMES.
+    nees: Vec<f64>,
+    /// Estimated over true path length, `Σ|p̂ₖ − p̂ₖ₋₁| / Σ|pₖ − pₖ₋₁|`.
+    path_ratio: f64,
+}
+
+/// One street run: truth and filter both use the turning motion model (the low level's
+/// default); `R` of a triangulated point is evaluated at the prediction, as the low level does
+/// (see [`triangulation_covariance_at`]).
+fn street_run(seed: u64, setup: Setup) -> StreetRun {
     let rig = thesis_rig(320, 240);
     let sigma = setup.sigma_px;
     let mut rng = SplitMix64::new(seed, 0);
@@ -188,7 +196,9 @@ fn street_run(seed: u64, setup: Setup) -> Vec<f64> {
     let visible = |s: &VehicleState, y: &Vector3<f64>| visible(&rig, s, y, setup.max_depth_m);
     let mut map: Vec<(LandmarkId, usize)> = Vec::new();
     let mut nees = Vec::with_capacity(FRAMES);
+    let (mut estimated_m, mut true_m) = (0.0, 0.0);
     for (k, s_true) in truth.iter().enumerate() {
+        let before = ekf.vehicle().p_submap_m;
         if k > 0 {
             ekf.predict(DT_S, &NOISE).expect("valid step");
             let vehicle = ekf.vehicle();
@@ -274,9 +284,14 @@ fn street_run(seed: u64, setup: Setup) -> Vec<f64> {
         }
         if k > 0 {
             nees.push(planar_nees(s_true, &ekf));
+            estimated_m += (ekf.vehicle().p_submap_m - before).norm();
+            true_m += (s_true.p_submap_m - truth[k - 1].p_submap_m).norm();
         }
     }
-    nees
+    StreetRun {
+        nees,
+        path_ratio: estimated_m / true_m,
+    }
 }
 
 fn average<F: Fn(u64) -> Vec<f64>>(run: F) -> Vec<f64> {
@@ -296,7 +311,7 @@ fn wilson_hilferty_matches_the_chi_square_table() {
 }
 
 fn street_fraction(setup: Setup) -> f64 {
-    let avg = average(|seed| street_run(seed, setup));
+    let avg = average(|seed| street_run(seed, setup).nees);
     let fraction = fraction_in_band(&avg);
     let every_30th: Vec<String> = avg.iter().step_by(30).map(|v| format!("{v:.2}")).collect();
     eprintln!(
@@ -337,6 +352,32 @@ fn street_run_planar_nees_is_in_the_95_percent_band_on_90_percent_of_frames() {
         relinearised < 0.6,
         "the thesis's Jacobians are consistent after all ({relinearised:.3}): revisit the default"
     );
+}
+
+/// Travelled scale: with the match noise, landmarks out to the low level's 60 m and its
+/// relinearised Jacobians, the point model's path length stays within 1 % of the truth
+/// (measured 1.001 over 20 runs), so a rendered drive whose estimate is short by more comes
+/// from biased matches, not from the filter. The pixel model is biased short by the
+/// nonlinearity of far landmarks (measured 0.985; 0.951 at 0.5 px), which this also pins.
+#[test]
+fn street_runs_keep_the_travelled_scale() {
+    let ratio = |model| {
+        let setup = Setup {
+            sigma_px: MATCH_SIGMA_PX,
+            max_depth_m: 60.0,
+            first_estimate_jacobians: false,
+            model,
+        };
+        (0..RUNS)
+            .map(|seed| street_run(1000 + seed, setup).path_ratio)
+            .sum::<f64>()
+            / RUNS as f64
+    };
+    let point = ratio(MeasurementModel::Point);
+    let pixels = ratio(MeasurementModel::Pixels);
+    eprintln!("mean path-length ratio: point {point:.4}, pixels {pixels:.4}");
+    assert!((point - 1.0).abs() < 0.01, "point model's scale {point:.4}");
+    assert!(pixels < point, "pixel model {pixels:.4}, point {point:.4}");
 }
 
 #[test]
