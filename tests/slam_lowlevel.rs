@@ -313,8 +313,13 @@ fn replay_json(dir: &Path, run: &Path, args: &[&str]) -> serde_json::Value {
 fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
     let dir = dataset("city-loop", "12");
     let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slam-replay-cli");
-    let json = replay_json(&dir, &run, &["--timing", "--overlay-every", "100"]);
+    let json = replay_json(
+        &dir,
+        &run,
+        &["--loops", "off", "--timing", "--overlay-every", "100"],
+    );
     assert_eq!(json["frames"], 360);
+    assert!(json["high_level"].is_null(), "--loops off: {json}");
     for key in [
         "median_frame_ms",
         "p99_frame_ms",
@@ -361,7 +366,7 @@ fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
     assert!(String::from_utf8_lossy(&gps.stderr).contains("--gps on"));
 }
 
-/// `--loops on` on the 12 s drive (92 m, one turn): nodes every 10 m of sub-map, the turn's
+/// The default (`--loops on`) on the 12 s drive (92 m, one turn): nodes every 10 m of sub-map, the turn's
 /// SIFT fingerprint, the corrected trajectory and the loop logs written, JSON figures present.
 /// No revisit in 12 s, so no loop; the whole-loop figures are measured with `navgate eval` and
 /// `tools/loop-score.py` (README).
@@ -369,7 +374,7 @@ fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
 fn replay_with_the_high_level_chains_sub_maps_and_writes_its_logs() {
     let dir = dataset("city-loop", "12");
     let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slam-replay-loops");
-    let json = replay_json(&dir, &run, &["--loops", "on"]);
+    let json = replay_json(&dir, &run, &[]);
     let hl = &json["high_level"];
     let nodes = hl["nodes"].as_u64().expect("nodes");
     assert!((8..=11).contains(&nodes), "{nodes} nodes over ~92 m: {hl}");
@@ -383,8 +388,22 @@ fn replay_with_the_high_level_chains_sub_maps_and_writes_its_logs() {
     let corrected =
         std::fs::read_to_string(run.join("corrected/trajectory.csv")).expect("corrected");
     assert_eq!(online.lines().count(), 361);
-    // Without a loop the corrected map is the online one.
-    assert_eq!(online, corrected);
+    // Without a loop the corrected map is the online one (to rounding: MLR's steps on a
+    // chain leave it at its optimum, the odometry).
+    for (a, b) in online.lines().zip(corrected.lines()).skip(1) {
+        let en = |row: &str| -> Vec<f64> {
+            row.split(',')
+                .skip(3)
+                .take(2)
+                .map(|v| v.parse().expect("east/north"))
+                .collect()
+        };
+        let (a_en, b_en) = (en(a), en(b));
+        assert!(
+            (a_en[0] - b_en[0]).hypot(a_en[1] - b_en[1]) < 1e-9,
+            "online {a} against corrected {b}"
+        );
+    }
     let sift = std::fs::read_to_string(run.join("sift.csv")).expect("sift.csv");
     assert!(sift.starts_with("node,t,keypoints"));
     assert!(std::fs::read_to_string(run.join("loops.csv"))

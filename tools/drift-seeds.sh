@@ -6,8 +6,8 @@
 #
 # A single whole-loop run is not a measurement: changing only `slam.seed` (the random
 # initialisation windows) moves city-loop's drift between 2.7 and 7.3 %. This runs
-# `navgate replay` once per seed (two at a time by default) and `navgate eval` on each, prints
-# one line per seed and, as its last line, one JSON object with the per-seed figures and the
+# `navgate replay --loops off` (the low level alone) once per seed (two at a time by
+# default) and `navgate eval` on each, prints one line per seed and, as its last line, one JSON object with the per-seed figures and the
 # medians (null when every seed failed); exits 1 if any seed failed. Needs a release build
 # (`cargo build --release`).
 set -euo pipefail
@@ -46,7 +46,7 @@ field() {
 
 run_seed() {
     local seed=$1 out=$work/run-$1
-    "$navgate" replay "$dataset" --out "$out" "${@:2}" --slam "seed=$seed" >"$out.replay" 2>&1 ||
+    "$navgate" replay "$dataset" --loops off --out "$out" "${@:2}" --slam "seed=$seed" >"$out.replay" 2>&1 ||
         { echo "$seed FAILED replay: $(tail -1 "$out.replay")"; return; }
     local eval_json
     eval_json=$("$navgate" eval "$dataset" --run "$out" 2>/dev/null | tail -1) ||

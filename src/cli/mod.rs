@@ -104,10 +104,12 @@ pub struct ReplayArgs {
     /// Fuse the dataset's GPS log (`on`) or vision only (`off`).
     #[arg(long, value_enum, default_value = "off")]
     pub gps: replay::GpsMode,
-    /// The high level (`on`): fingerprint sub-maps every 10 m, SIFT fingerprints at turns,
-    /// loop closing and MLR on a worker; also writes RUNDIR/corrected/trajectory.csv (every
-    /// frame through its sub-map's finally corrected origin) and RUNDIR/loops.csv.
-    #[arg(long, value_enum, default_value = "off")]
+    /// The high level (`on`, the thesis's method and the default): fingerprint sub-maps every
+    /// 10 m, SIFT fingerprints at turns, loop closing and MLR on a worker, the low level as
+    /// `LowLevelConfig::under_high_level`; also writes RUNDIR/corrected/trajectory.csv (every
+    /// frame through its sub-map's finally corrected origin) and RUNDIR/loops.csv. `off`: the
+    /// low level alone, with its own defaults (one sub-map, no stereo refinement).
+    #[arg(long, value_enum, default_value = "on")]
     pub loops: replay::LoopsMode,
     /// Run folder for trajectory.csv and timing.csv (default: DATASET/runs/replay).
     #[arg(long, value_name = "RUNDIR")]

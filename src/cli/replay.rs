@@ -51,9 +51,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     let loops = args.loops == LoopsMode::On;
     let fingerprints = FingerprintConfig::default();
     if loops {
-        // The high level's nodes are the sub-maps' origins (thesis §5.1).
-        cfg.submap_length_m = fingerprints.ordinary_spacing_m;
-        cfg.handover_coupling = crate::slam::HandoverCoupling::Full;
+        cfg = cfg.under_high_level(fingerprints.ordinary_spacing_m);
     }
     if !args.slam.is_empty() {
         cfg = with_overrides(&cfg, &args.slam)?;

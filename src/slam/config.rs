@@ -255,6 +255,22 @@ pub struct ConfigError {
 }
 
 impl LowLevelConfig {
+    /// The low level beneath the high level (thesis §5.1): a sub-map every `spacing_m`, each
+    /// the origin of a fingerprint node, handed over with full coupling, and `stereo_refine`
+    /// on. Loop closures bound the heading drift but cannot observe the scale, so under the
+    /// high level the option that makes the stereo depths less biased wins even though it
+    /// drifts more on its own: corrected `city-loop` mean error 4.95 m against 5.87 m (path
+    /// length ratio 0.982 against 0.977), `bus-line` 4.58 m against 8.13 m, every revisit
+    /// still found and no false loop (README "High level").
+    pub fn under_high_level(self, spacing_m: f64) -> Self {
+        Self {
+            submap_length_m: spacing_m,
+            handover_coupling: HandoverCoupling::Full,
+            stereo_refine: true,
+            ..self
+        }
+    }
+
     /// Checks every parameter; the error names the key and what is allowed.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let bad = |key, value: String, allowed| {
