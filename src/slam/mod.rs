@@ -48,6 +48,7 @@ pub mod config;
 mod constraint;
 pub mod estimate;
 pub mod fingerprint;
+pub mod gps;
 pub mod graph;
 pub mod handover;
 pub mod highlevel;

@@ -1,0 +1,218 @@
+//! GPS for the SLAM (thesis §5.7): a receiver fix as a horizontal position with its covariance
+//! in the local tangent plane (eq. 5.22-5.23), its Kalman fusion with the vision estimate
+//! (eq. 5.27-5.29), a Mahalanobis gate against the vision prediction (beyond the thesis), and the
+//! heading from consecutive fused positions.
+//!
+//! Frames: `en_m` = (east, north) metres in the dataset's local tangent plane; covariances in
+//! m². Altitude from GPS is not used (the thesis fuses 2D only).
+
+use crate::geo::{LocalTangentPlane, Wgs84};
+use crate::nmea::GpsFix;
+use nalgebra::{Matrix2, Vector2};
+
+/// How fixes are turned into measurements and fused.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GpsConfig {
+    /// User equivalent range error (95 %), metres (thesis table 5.1: 7.22 m for its receiver):
+    /// `√(σx² + σy²) = HDOP · UERE`, `σx = σy` (eq. 5.22-5.23).
+    pub uere_95_m: f64,
+    /// Prefer the receiver's GST 1σ (east = longitude, north = latitude) over `HDOP · UERE`
+    /// when the epoch carries one: the receiver's own error estimate follows its tracking
+    /// conditions, which HDOP (geometry only) cannot.
+    pub use_gst: bool,
+    /// Reject a fix whose innovation `νᵀ(P_P + P_GPS)⁻¹ν` against the vision prediction exceeds
+    /// this χ²(2) value (13.82 = 99.9 %); 0 fuses every fix, as the thesis does.
+    pub gate_chi2: f64,
+    /// Shortest distance between consecutive fused positions that gives a heading, metres
+    /// (below it, e.g. at a standstill, the vector is GPS noise).
+    pub heading_min_baseline_m: f64,
+}
+
+impl Default for GpsConfig {
+    fn default() -> Self {
+        Self {
+            uere_95_m: 7.22,
+            use_gst: true,
+            gate_chi2: 13.82,
+            heading_min_baseline_m: 5.0,
+        }
+    }
+}
+
+/// Why a fix gives no measurement, or a configuration is refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GpsError {
+    #[error("the receiver marks the fix invalid")]
+    Invalid,
+    #[error("the fix is not measured from satellites ({0})")]
+    NotMeasured(&'static str),
+    #[error("the fix has no latitude/longitude")]
+    NoPosition,
+    #[error("the fix has neither HDOP nor a GST σ")]
+    NoUncertainty,
+    #[error("the fix's uncertainty is not positive and finite (HDOP {hdop:?})")]
+    BadUncertainty { hdop: Option<f64> },
+    #[error("gps.{key} = {value}: allowed: {allowed}")]
+    Config {
+        key: &'static str,
+        value: String,
+        allowed: &'static str,
+    },
+}
+
+impl GpsConfig {
+    /// Names the first key outside what the fusion accepts.
+    pub fn validate(&self) -> Result<(), GpsError> {
+        let bad = |key, value: f64, allowed| {
+            Err(GpsError::Config {
+                key,
+                value: value.to_string(),
+                allowed,
+            })
+        };
+        if !(self.uere_95_m.is_finite() && self.uere_95_m > 0.0) {
+            return bad("uere_95_m", self.uere_95_m, "a positive number of metres");
+        }
+        if !(self.gate_chi2.is_finite() && self.gate_chi2 >= 0.0) {
+            return bad(
+                "gate_chi2",
+                self.gate_chi2,
+                "0 (off) or a positive χ²(2) value",
+            );
+        }
+        if !(self.heading_min_baseline_m.is_finite() && self.heading_min_baseline_m > 0.0) {
+            return bad(
+                "heading_min_baseline_m",
+                self.heading_min_baseline_m,
+                "a positive number of metres",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// A fix as a horizontal position measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpsMeasurement {
+    /// (east, north) in the local tangent plane, metres.
+    pub en_m: Vector2<f64>,
+    /// Its covariance, m².
+    pub cov_m2: Matrix2<f64>,
+    /// Whether the covariance came from the receiver's GST (else from HDOP).
+    pub from_gst: bool,
+}
+
+/// `fix` in `ltp` with its covariance: GST `diag(σ_lon², σ_lat²)` when present and
+/// `cfg.use_gst`, else `σx = σy = HDOP · UERE / √2` (eq. 5.22-5.23).
+pub fn measurement(
+    fix: &GpsFix,
+    ltp: &LocalTangentPlane,
+    cfg: &GpsConfig,
+) -> Result<GpsMeasurement, GpsError> {
+    if !fix.valid {
+        return Err(GpsError::Invalid);
+    }
+    if !fix.quality.is_measured() {
+        return Err(GpsError::NotMeasured(quality_name(fix)));
+    }
+    let (Some(lat), Some(lon)) = (fix.lat_deg, fix.lon_deg) else {
+        return Err(GpsError::NoPosition);
+    };
+    let enu = ltp.enu_from_wgs84(Wgs84::new(lat, lon, ltp.origin().h_m));
+    let en_m = Vector2::new(enu.e_m, enu.n_m);
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    if cfg.use_gst {
+        if let Some(s) = fix.sigma.filter(|s| positive(s.lat_m) && positive(s.lon_m)) {
+            return Ok(GpsMeasurement {
+                en_m,
+                cov_m2: Matrix2::new(s.lon_m * s.lon_m, 0.0, 0.0, s.lat_m * s.lat_m),
+                from_gst: true,
+            });
+        }
+    }
+    let hdop = fix.hdop.ok_or(GpsError::NoUncertainty)?;
+    let sigma_m = hdop * cfg.uere_95_m / std::f64::consts::SQRT_2;
+    if !positive(sigma_m) {
+        return Err(GpsError::BadUncertainty { hdop: Some(hdop) });
+    }
+    Ok(GpsMeasurement {
+        en_m,
+        cov_m2: Matrix2::identity() * sigma_m * sigma_m,
+        from_gst: false,
+    })
+}
+
+fn quality_name(fix: &GpsFix) -> &'static str {
+    use crate::nmea::FixQuality as Q;
+    match fix.quality {
+        Q::Estimated => "estimated (dead reckoning)",
+        Q::Manual => "manual input",
+        Q::Simulation => "simulation",
+        _ => "invalid",
+    }
+}
+
+/// The outcome of fusing one fix.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fusion {
+    /// The fused position and covariance (eq. 5.27-5.29) and the innovation's NIS.
+    Fused {
+        en_m: Vector2<f64>,
+        cov_m2: Matrix2<f64>,
+        nis: f64,
+    },
+    /// The innovation failed the gate: the prediction stands.
+    Rejected { nis: f64 },
+}
+
+/// Kalman fusion of the vision prediction `(x_p, P_p)` with a fix (eq. 5.27-5.29):
+/// `S = P_p + P_gps`, `K = P_p·S⁻¹`, `x_f = x_p + K·(x_gps − x_p)`,
+/// `P_f = (I − K)·P_p·(I − K)ᵀ + K·P_gps·Kᵀ` (Joseph form of `P_p − P_p·S⁻¹·P_p`, equal in exact
+/// arithmetic and kept symmetric positive semi-definite in floating point). Gated by
+/// `νᵀS⁻¹ν ≤ gate_chi2` when `gate_chi2 > 0`. A singular `S` (both exact) keeps the prediction
+/// if it agrees, else takes the fix.
+pub fn fuse(
+    x_p: &Vector2<f64>,
+    p_p: &Matrix2<f64>,
+    gps: &GpsMeasurement,
+    gate_chi2: f64,
+) -> Fusion {
+    let nu = gps.en_m - x_p;
+    let s = p_p + gps.cov_m2;
+    let Some(s_inv) = s.try_inverse() else {
+        let en_m = if nu.norm() == 0.0 { *x_p } else { gps.en_m };
+        return Fusion::Fused {
+            en_m,
+            cov_m2: Matrix2::zeros(),
+            nis: 0.0,
+        };
+    };
+    let nis = nu.dot(&(s_inv * nu));
+    if gate_chi2 > 0.0 && nis > gate_chi2 {
+        return Fusion::Rejected { nis };
+    }
+    let k = p_p * s_inv;
+    let i_k = Matrix2::identity() - k;
+    let cov = i_k * p_p * i_k.transpose() + k * gps.cov_m2 * k.transpose();
+    Fusion::Fused {
+        en_m: x_p + k * nu,
+        cov_m2: (cov + cov.transpose()) * 0.5,
+        nis,
+    }
+}
+
+/// Heading of travel from the previous to the current fused position, radians counter-clockwise
+/// from east (thesis §5.7), or `None` when they are closer than `min_baseline_m`.
+pub fn heading_from_fused(
+    previous_en_m: &Vector2<f64>,
+    current_en_m: &Vector2<f64>,
+    min_baseline_m: f64,
+) -> Option<f64> {
+    let d = current_en_m - previous_en_m;
+    (d.norm() >= min_baseline_m).then(|| d.y.atan2(d.x))
+}
+
+#[cfg(test)]
+#[path = "gps_tests.rs"]
+mod tests;
