@@ -1,4 +1,4 @@
-//! `navgate eval DATASET --run RUNDIR|--baseline raw-gps [--report DIR]`: a run scored against the dataset's ground
+//! `navgate eval DATASET --run RUNDIR|--baseline raw-gps|dead-reckoning [--report DIR]`: a run scored against the dataset's ground
 //! truth; a short summary, then one JSON object on the last line.
 
 use super::EvalArgs;

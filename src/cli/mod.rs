@@ -88,7 +88,8 @@ pub struct EvalArgs {
     #[arg(long, value_name = "RUNDIR", required_unless_present = "baseline")]
     pub run: Option<PathBuf>,
     /// Score a baseline computed from the dataset instead of a run: `raw-gps` = the receiver's
-    /// fixes as received (report default: DATASET/eval-raw-gps).
+    /// fixes as received, `dead-reckoning` = those fixes with constant speed and heading through
+    /// every gap, as a navigator alone does (report default: DATASET/eval-BASELINE).
     #[arg(long, value_name = "NAME", conflicts_with = "run")]
     pub baseline: Option<crate::eval::Baseline>,
     /// Where report.md and trajectory.svg go (default: the run folder).

@@ -102,19 +102,20 @@ impl EvalReport {
         }
         let _ = writeln!(
             s,
-            "| # | start (s) | end (s) | duration (s) | distance (m) | max error (m) | max error (% of distance) |\n|---|---|---|---|---|---|---|"
+            "| # | start (s) | end (s) | duration (s) | distance (m) | max error (m) | max error (% of distance) | error at exit (m) |\n|---|---|---|---|---|---|---|---|"
         );
         for (k, o) in self.outages.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "| {} | {:.3} | {:.3} | {:.3} | {:.2} | {} | {} |",
+                "| {} | {:.3} | {:.3} | {:.3} | {:.2} | {} | {} | {} |",
                 k + 1,
                 o.t_start_s,
                 o.t_end_s,
                 o.duration_s(),
                 o.distance_m,
                 opt(o.max_error_m, 3),
-                opt(o.max_error_pct, 3)
+                opt(o.max_error_pct, 3),
+                opt(o.exit_error_m, 3)
             );
         }
         for (k, o) in self

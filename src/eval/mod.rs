@@ -7,6 +7,7 @@
 //! [`plot`] draws `trajectory.svg`.
 
 pub mod csv;
+pub mod dead_reckoning;
 pub mod markdown;
 pub mod metrics;
 pub mod outage;
@@ -14,6 +15,7 @@ pub mod plot;
 pub mod report;
 
 pub use csv::{read_timing_csv, read_trajectory_csv, trajectory_csv, write_trajectory_csv};
+pub use dead_reckoning::trajectory_dead_reckoning;
 pub use metrics::{align_se2, Matched, Se2};
 pub use outage::Outage;
 pub use report::{evaluate, run_eval, run_eval_input, Baseline, EvalReport, RunInput};
@@ -34,6 +36,8 @@ pub enum Source {
     Vision,
     /// Relocalised on a stored route map.
     Map,
+    /// Extrapolated from the last fix at constant speed and heading (the navigator baseline).
+    DeadReckoning,
     /// No estimate.
     None,
 }
@@ -45,6 +49,7 @@ impl Source {
             Self::Fused => "fused",
             Self::Vision => "vision",
             Self::Map => "map",
+            Self::DeadReckoning => "dead-reckoning",
             Self::None => "none",
         }
     }
@@ -55,6 +60,7 @@ impl Source {
             "fused" => Self::Fused,
             "vision" => Self::Vision,
             "map" => Self::Map,
+            "dead-reckoning" => Self::DeadReckoning,
             "none" => Self::None,
             _ => return None,
         })
@@ -67,7 +73,7 @@ impl Source {
 
     /// A row produced while GPS was not in use: such rows form run-side outages.
     pub fn is_outage(self) -> bool {
-        matches!(self, Self::Vision | Self::None)
+        matches!(self, Self::Vision | Self::DeadReckoning | Self::None)
     }
 }
 

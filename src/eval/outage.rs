@@ -33,6 +33,9 @@ pub struct Outage {
     pub max_error_m: Option<f64>,
     /// `max_error_m / distance_m · 100`; `None` under [`MIN_OUTAGE_DISTANCE_M`].
     pub max_error_pct: Option<f64>,
+    /// Error of the last sample before the outage ends (the tunnel exit: the last position
+    /// carried without GPS); `None` without one.
+    pub exit_error_m: Option<f64>,
 }
 
 impl Outage {
@@ -99,6 +102,11 @@ pub fn outage_errors(spans: &[(f64, f64)], matched: &[Matched], gt: &GroundTruth
                 .collect();
             let distance_m = dist(t_end_s) - d0;
             let max_error_m = samples.iter().map(|s| s.error_m).reduce(f64::max);
+            let exit_error_m = samples
+                .iter()
+                .rev()
+                .find(|s| s.t_s < t_end_s)
+                .map(|s| s.error_m);
             let max_error_pct = max_error_m
                 .filter(|_| distance_m >= MIN_OUTAGE_DISTANCE_M)
                 .map(|e| e / distance_m * 100.0);
@@ -109,6 +117,7 @@ pub fn outage_errors(spans: &[(f64, f64)], matched: &[Matched], gt: &GroundTruth
                 samples,
                 max_error_m,
                 max_error_pct,
+                exit_error_m,
             }
         })
         .collect()

@@ -13,7 +13,9 @@ use super::metrics::{
 use super::metrics::{DriftLength, ErrorStats, Matched, Se2};
 use super::outage::{merge_spans, outage_errors, run_outages_s, Outage};
 use super::plot::{trajectory_svg, PlotInput};
-use super::{trajectory_from_gps_log, EvalError, TimingRow, TrajectoryRow};
+use super::{
+    trajectory_dead_reckoning, trajectory_from_gps_log, EvalError, TimingRow, TrajectoryRow,
+};
 use crate::geo::LocalTangentPlane;
 use crate::sensors::dataset::{open_dataset, GpsLog, GroundTruth};
 use std::fmt::Write;
@@ -143,6 +145,7 @@ impl EvalReport {
             "outages": self.outages.len(),
             "outage_error_max_m": self.outage_error_max_m(),
             "outage_error_pct_max": self.outage_error_pct_max(),
+            "outage_exit_errors_m": self.outages.iter().map(|o| o.exit_error_m).collect::<Vec<_>>(),
             "median_frame_ms": self.timing.map(|t| t.median_ms),
             "p99_frame_ms": self.timing.map(|t| t.p99_ms),
         })
@@ -177,12 +180,16 @@ pub enum RunInput<'a> {
 pub enum Baseline {
     /// The receiver's fixes as received (`gps.nmea` through [`trajectory_from_gps_log`]).
     RawGps,
+    /// The fixes with constant speed and heading through every gap, as a navigator alone does
+    /// ([`super::dead_reckoning`]).
+    DeadReckoning,
 }
 
 impl Baseline {
     pub fn as_str(self) -> &'static str {
         match self {
             Baseline::RawGps => "raw-gps",
+            Baseline::DeadReckoning => "dead-reckoning",
         }
     }
 }
@@ -227,7 +234,10 @@ pub fn run_eval_input(
         RunInput::Baseline(b) => {
             let gps_path = dataset.join("gps.nmea");
             let rows = match (source.gps_log(), ltp.as_ref()) {
-                (Some(log), Some(ltp)) => trajectory_from_gps_log(log, ltp),
+                (Some(log), Some(ltp)) => match b {
+                    Baseline::RawGps => trajectory_from_gps_log(log, ltp),
+                    Baseline::DeadReckoning => trajectory_dead_reckoning(log, ltp),
+                },
                 _ => {
                     return Err(EvalError::NoBaseline {
                         path: dataset.to_path_buf(),

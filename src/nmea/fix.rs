@@ -101,7 +101,8 @@ pub struct GpsFix {
 }
 
 impl GpsFix {
-    fn empty(t: Timestamp) -> Self {
+    /// An epoch with nothing in it yet (no position, quality invalid).
+    pub(crate) fn empty(t: Timestamp) -> Self {
         Self {
             t,
             time_of_day: None,

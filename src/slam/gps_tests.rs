@@ -14,26 +14,12 @@ fn ltp() -> LocalTangentPlane {
 fn fix_at(e_m: f64, n_m: f64, hdop: Option<f64>) -> GpsFix {
     let p = ltp().wgs84_from_enu(Enu::new(e_m, n_m, 0.0));
     GpsFix {
-        t: Timestamp::default(),
-        time_of_day: None,
-        date: None,
         lat_deg: Some(p.lat_deg),
         lon_deg: Some(p.lon_deg),
-        alt_msl_m: None,
-        geoid_sep_m: None,
         quality: FixQuality::Gps,
         valid: true,
-        fix_dim: Some(3),
-        sats_used: Some(8),
-        sats_in_view: Some(11),
         hdop,
-        pdop: None,
-        vdop: None,
-        speed_mps: None,
-        course_deg: None,
-        sigma: None,
-        used_prns: Vec::new(),
-        passthrough: Vec::new(),
+        ..GpsFix::empty(Timestamp::default())
     }
 }
 
