@@ -20,6 +20,7 @@ use crate::nmea::NmeaStats;
 use crate::outputs::nmea_port::{Cycle, NmeaOutput, OutputCounters, OutputTarget};
 use crate::sensors::dataset::FrameSource;
 use crate::sensors::gps_serial::{spawn_gps_reader, GpsInputSpec, SourceEvent};
+use crate::slam::gps_fusion::GpsFusion;
 use crate::slam::graph::Pose2;
 use crate::slam::highlevel::{GraphRequest, HighLevel, HighLevelFrame};
 use crate::slam::topo::{Odometry, SiftOutcome, Topo};
@@ -235,6 +236,11 @@ enum GraphJob {
         left: GrayImage,
         right: GrayImage,
     },
+    Anchor {
+        node: usize,
+        world_from_node: Pose2,
+        covariance: nalgebra::Matrix3<f64>,
+    },
 }
 
 /// What the graph worker reports: a SIFT fingerprint's outcome (with MLR's first step after a
@@ -277,6 +283,13 @@ impl GraphWorker {
                     Ok(GraphJob::Sift { node, left, right }) => {
                         let _ = news_tx.send(GraphNews::Sift(topo.add_sift(node, &left, &right)));
                     }
+                    Ok(GraphJob::Anchor {
+                        node,
+                        world_from_node,
+                        covariance,
+                    }) => {
+                        topo.add_anchor(node, world_from_node, &covariance);
+                    }
                     Err(RecvTimeoutError::Timeout) => {
                         if let Some(nodes) = topo.refine() {
                             let _ = news_tx.send(GraphNews::Refined(nodes));
@@ -308,6 +321,17 @@ impl GraphWorker {
                     let _ = self.jobs.send(GraphJob::Node {
                         odometry,
                         travelled_m,
+                    });
+                }
+                GraphRequest::Anchor {
+                    node,
+                    world_from_node,
+                    covariance,
+                } => {
+                    let _ = self.jobs.send(GraphJob::Anchor {
+                        node,
+                        world_from_node,
+                        covariance,
                     });
                 }
                 GraphRequest::Sift { node } => {
@@ -361,6 +385,8 @@ impl GraphWorker {
 pub struct HighLevelRun {
     pub front: HighLevel,
     pub worker: GraphWorker,
+    /// GPS fused at both levels (`replay --gps on`).
+    pub gps: Option<GpsFusion>,
 }
 
 /// Frames decoded ahead of the SLAM in a replay.
@@ -386,7 +412,7 @@ pub fn replay_dataset(
     mut source: Box<dyn FrameSource>,
     slam: &mut LowLevel,
     mut high: Option<&mut HighLevelRun>,
-    mut on_estimate: impl FnMut(&LocalEstimate, &GrayImage, Option<&HighLevelFrame>),
+    mut on_estimate: impl FnMut(&LocalEstimate, &GrayImage, Option<(&HighLevelFrame, &HighLevelRun)>),
 ) -> Result<ReplayCounts, PipelineError> {
     let (tx, rx) = std::sync::mpsc::sync_channel(REPLAY_FRAME_QUEUE);
     let reader = std::thread::Builder::new()
@@ -403,20 +429,32 @@ pub fn replay_dataset(
     for frame in rx {
         match frame {
             Ok(f) => {
-                let estimate = slam.step(&f.left, &f.right, f.t.as_secs_f64());
+                let t_s = f.t.as_secs_f64();
+                if high
+                    .as_deref()
+                    .and_then(|h| h.gps.as_ref())
+                    .is_some_and(|g| g.fix_due(t_s))
+                {
+                    // Fingerprints in step with the fixes: this frame starts the fix's node.
+                    slam.request_handover();
+                }
+                let estimate = slam.step(&f.left, &f.right, t_s);
                 counts.frames += 1;
                 let frame = high.as_deref_mut().map(|h| {
                     if let Some(c) = h.worker.latest_correction() {
                         h.front.apply_correction(&c);
                     }
-                    let frame = h.front.on_estimate(&estimate);
+                    let mut frame = h.front.on_estimate(&estimate);
+                    if let Some(g) = h.gps.as_mut() {
+                        g.on_estimate(&estimate, &mut h.front, &mut frame);
+                    }
                     h.worker.send(&frame.requests, &f.left, &f.right);
                     if frame.request_handover {
                         slam.request_handover();
                     }
                     frame
                 });
-                on_estimate(&estimate, &f.left, frame.as_ref());
+                on_estimate(&estimate, &f.left, frame.as_ref().zip(high.as_deref()));
             }
             Err(e) => {
                 counts.bad_frames += 1;

@@ -6,6 +6,7 @@ mod demo;
 mod eval;
 mod posegraph;
 mod replay;
+mod replay_gps;
 mod run;
 mod sim;
 
@@ -131,6 +132,10 @@ pub struct ReplayArgs {
     /// keys are those of `slam::LowLevelConfig`, applied after the other flags.
     #[arg(long, value_name = "KEY=VALUE")]
     pub slam: Vec<String>,
+    /// Any GPS fusion parameter with `--gps on`, as TOML (`--fusion gate_chi2=0 --fusion
+    /// 'heading="kalman"'`); keys are those of `slam::gps::GpsConfig`.
+    #[arg(long, value_name = "KEY=VALUE")]
+    pub fusion: Vec<String>,
     /// Print progress on stderr.
     #[arg(long)]
     pub progress: bool,

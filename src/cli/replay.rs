@@ -6,11 +6,15 @@
 //! (right), `north = z` (forward), which with `up = −y` is right-handed; `lat`/`lon` are empty
 //! (no geodetic anchor). `navgate eval` SE(2)-aligns such a run to the ground truth.
 
+use super::replay_gps::fused_row;
 use super::ReplayArgs;
 use crate::eval::{write_trajectory_csv, Source, TrajectoryRow};
+use crate::geo::LocalTangentPlane;
 use crate::pipeline::{replay_dataset, GraphWorker, HighLevelRun};
 use crate::sensors::dataset::{open_dataset, write_rgb_png};
 use crate::slam::fingerprint::FingerprintConfig;
+use crate::slam::gps::GpsConfig;
+use crate::slam::gps_fusion::GpsFusion;
 use crate::slam::graph::Pose2;
 use crate::slam::highlevel::{GraphRequest, HighLevel, HighLevelFrame};
 use crate::slam::loop_closure::LoopConfig;
@@ -28,13 +32,19 @@ pub const TIMING_HEADER: &str =
     "frame,t,total_ms,selection_ms,measurement_ms,update_ms,initialisation_ms,landmarks,visible,measured,initialised,lost";
 
 pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
-    if args.gps == GpsMode::On {
+    let gps_on = args.gps == GpsMode::On;
+    if gps_on && args.loops == LoopsMode::Off {
         bail!(
-            "--gps on: GPS fusion is not part of this build yet; replay with --gps off \
-             (vision only) and score the receiver with `navgate eval --baseline raw-gps`"
+            "--gps on fuses the fixes at both levels: it needs the high level (drop --loops off)"
         );
     }
     let source = open_dataset(&args.dataset)?;
+    let gps = if gps_on {
+        let cfg = with_overrides(&GpsConfig::default(), &args.fusion, "--fusion")?;
+        Some(super::replay_gps::gps_fusion(source.as_ref(), cfg)?)
+    } else {
+        None
+    };
     let rig = *source.rig();
     let dashboard_rows = source.dashboard_rows();
     let frames_total = source.len();
@@ -54,7 +64,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         cfg = cfg.under_high_level(fingerprints.ordinary_spacing_m);
     }
     if !args.slam.is_empty() {
-        cfg = with_overrides(&cfg, &args.slam)?;
+        cfg = with_overrides(&cfg, &args.slam, "--slam")?;
     }
     cfg.validate()?;
     let out_dir = args
@@ -70,12 +80,14 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         Some(HighLevelRun {
             front: HighLevel::new(fingerprints),
             worker: GraphWorker::spawn(topo)?,
+            gps: gps.as_ref().map(|g| g.0.clone()),
         })
     } else {
         None
     };
-    // Per frame with the high level: (t, node, node_from_vehicle) for the corrected map.
-    let mut local_rows: Vec<(f64, usize, Pose2, f64, f64)> = Vec::new();
+    let ltp = gps.as_ref().map(|g| g.1);
+    // Per frame with the high level: where it was, for the corrected map.
+    let mut local_rows: Vec<LocalRow> = Vec::new();
     let mut node_times: Vec<f64> = vec![0.0];
     let mut rows: Vec<TrajectoryRow> = Vec::with_capacity(frames_total.unwrap_or(0));
     let mut timing = String::from(TIMING_HEADER);
@@ -92,7 +104,9 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     }
     let patch_size = slam.config().patch_size;
     let mut overlay_error: Option<anyhow::Error> = None;
-    let on_estimate = |e: &LocalEstimate, left: &GrayImage, hl: Option<&HighLevelFrame>| {
+    let on_estimate = |e: &LocalEstimate,
+                       left: &GrayImage,
+                       hl: Option<(&HighLevelFrame, &HighLevelRun)>| {
         if args
             .overlay_every
             .is_some_and(|n| n > 0 && e.frame % n == 0)
@@ -104,16 +118,28 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
             }
         }
         match hl {
-            Some(f) => {
+            Some((f, run)) => {
                 for r in &f.requests {
                     if let GraphRequest::Node { .. } = r {
                         node_times.push(e.t_s);
                     }
                 }
-                let row = world_row(e, &f.world_from_vehicle);
+                let row = match (&run.gps, &ltp) {
+                    (Some(g), Some(ltp)) => {
+                        let sigma = g.vehicle_sigma_enu_m(&run.front.world_from_node()[f.node], e);
+                        fused_row(e.t_s, &f.world_from_vehicle, sigma, g, ltp)
+                    }
+                    _ => world_row(e, &f.world_from_vehicle),
+                };
                 let local =
                     Pose2::from_vector(&crate::slam::handover::planar_pose(&e.submap_from_vehicle));
-                local_rows.push((e.t_s, f.node, local, row.sigma_e_m, row.sigma_n_m));
+                local_rows.push(LocalRow {
+                    t_s: e.t_s,
+                    node: f.node,
+                    node_from_vehicle: local,
+                    sigma_m: (row.sigma_e_m, row.sigma_n_m),
+                    source: row.source,
+                });
                 rows.push(row);
             }
             None => rows.push(trajectory_row(e)),
@@ -156,13 +182,20 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         }
     };
     let counts = replay_dataset(source, &mut slam, high.as_mut(), on_estimate)?;
-    let graph_json = match high {
+    let (graph_json, gps_json) = match high {
         Some(h) => {
             let (topo, outcomes, dropped) = h.worker.finish()?;
-            write_high_level(&out_dir, &topo, &outcomes, &local_rows, &node_times)?;
-            graph_summary(&topo, &outcomes, dropped)
+            let place = h.gps.as_ref().zip(ltp.as_ref());
+            write_high_level(&out_dir, &topo, &outcomes, &local_rows, &node_times, place)?;
+            let gps_json = match (&h.gps, &gps) {
+                (Some(g), Some((_, _, input))) => {
+                    serde_json::json!({ "input": input, "fusion": g.stats })
+                }
+                _ => serde_json::Value::Null,
+            };
+            (graph_summary(&topo, &outcomes, dropped), gps_json)
         }
-        None => serde_json::Value::Null,
+        None => (serde_json::Value::Null, serde_json::Value::Null),
     };
     if args.progress {
         eprintln!();
@@ -200,6 +233,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         "nis_per_dof": (nis_dof > 0).then(|| nis_sum / nis_dof as f64),
         "lost_frames": lost_frames,
         "high_level": graph_json,
+        "gps": gps_json,
         "wall_s": wall_s,
         "out": out_dir.display().to_string(),
     });
@@ -220,25 +254,38 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// `cfg` with `key=value` pairs (TOML values) applied; unknown keys and bad values are errors
-/// that name the key.
-fn with_overrides(cfg: &LowLevelConfig, pairs: &[String]) -> anyhow::Result<LowLevelConfig> {
-    let mut table = toml::Table::try_from(cfg).context("slam parameters")?;
+/// that name the flag and the key.
+fn with_overrides<T>(cfg: &T, pairs: &[String], flag: &str) -> anyhow::Result<T>
+where
+    T: serde::Serialize + serde::de::DeserializeOwned,
+{
+    let mut table = toml::Table::try_from(cfg).context("parameters")?;
     for pair in pairs {
         let Some((key, value)) = pair.split_once('=') else {
-            bail!("--slam {pair}: expected KEY=VALUE");
+            bail!("{flag} {pair}: expected KEY=VALUE");
         };
         let key = key.trim();
         let parsed: toml::Table = toml::from_str(&format!("v = {}", value.trim()))
-            .with_context(|| format!("--slam {key}: `{}` is not a TOML value", value.trim()))?;
+            .with_context(|| format!("{flag} {key}: `{}` is not a TOML value", value.trim()))?;
         if !table.contains_key(key) {
             let keys: Vec<&str> = table.keys().map(String::as_str).collect();
-            bail!("--slam {key}: unknown key; known: {}", keys.join(", "));
+            bail!("{flag} {key}: unknown key; known: {}", keys.join(", "));
         }
         table.insert(key.to_string(), parsed["v"].clone());
     }
     table
         .try_into()
-        .map_err(|e: toml::de::Error| anyhow::anyhow!("--slam: {}", e.message()))
+        .map_err(|e: toml::de::Error| anyhow::anyhow!("{flag}: {}", e.message()))
+}
+
+/// Where one frame of the high level was: its node, its pose in the node, and what its row
+/// said.
+struct LocalRow {
+    t_s: f64,
+    node: usize,
+    node_from_vehicle: Pose2,
+    sigma_m: (f64, f64),
+    source: Source,
 }
 
 /// A vision-only row at `(east, north)` with σ `(σ_e, σ_n)`, no geodetic position.
@@ -287,15 +334,22 @@ fn write_high_level(
     out_dir: &std::path::Path,
     topo: &Topo,
     outcomes: &[SiftOutcome],
-    local_rows: &[(f64, usize, Pose2, f64, f64)],
+    local_rows: &[LocalRow],
     node_times: &[f64],
+    place: Option<(&GpsFusion, &LocalTangentPlane)>,
 ) -> anyhow::Result<()> {
     let nodes = topo.nodes();
     let rows: Vec<TrajectoryRow> = local_rows
         .iter()
-        .filter_map(|&(t_s, node, local, se, sn)| {
-            let w = nodes.get(node)?.compose(&local);
-            Some(vision_row(t_s, w.x, w.z, (se, sn)))
+        .filter_map(|r| {
+            let w = nodes.get(r.node)?.compose(&r.node_from_vehicle);
+            Some(match place {
+                Some((g, ltp)) => TrajectoryRow {
+                    source: r.source,
+                    ..fused_row(r.t_s, &w, r.sigma_m, g, ltp)
+                },
+                None => vision_row(r.t_s, w.x, w.z, r.sigma_m),
+            })
         })
         .collect();
     let dir = out_dir.join("corrected");

@@ -27,6 +27,34 @@ pub struct GpsConfig {
     /// Shortest distance between consecutive fused positions that gives a heading, metres
     /// (below it, e.g. at a standstill, the vector is GPS noise).
     pub heading_min_baseline_m: f64,
+    /// How a fix changes the heading.
+    pub heading: HeadingRule,
+    /// The vision frame is placed in the local tangent plane once the fixes seen span this
+    /// many metres (a rigid fit of the vision positions at the fix times to the fixes).
+    pub align_min_m: f64,
+    /// The vision odometry's error grows with the distance driven: each node's odometry
+    /// covariance gets `(f·d)²` in position and `(f_ψ·d)²` in heading (`d` the node's length)
+    /// on top of the low level's own, which is over-confident (its NEES on the street runs, and
+    /// the ~3 % short scale of rendered drives that its covariance does not cover). Without it
+    /// the fused estimate trails the fixes by the scale error over the small Kalman gain.
+    pub odometry_sigma_fraction: f64,
+    pub odometry_yaw_sigma_rad_per_m: f64,
+    /// A row counts as fused (NMEA `gps` kind) this long after the last fused fix, seconds;
+    /// after that vision carries it alone (`estimated`).
+    pub fused_within_s: f64,
+}
+
+/// How a fix changes the heading of the fused pose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HeadingRule {
+    /// The thesis (§5.7): the direction from the previous fused position to this one, once
+    /// they are `heading_min_baseline_m` apart; the vision heading otherwise.
+    FusedVector,
+    /// Beyond the thesis: the Kalman update of the whole planar pose, the position fix moving
+    /// the heading through their cross-covariance (which the vision's coupling summation
+    /// builds as the vehicle drives).
+    Kalman,
 }
 
 impl Default for GpsConfig {
@@ -36,6 +64,11 @@ impl Default for GpsConfig {
             use_gst: true,
             gate_chi2: 13.82,
             heading_min_baseline_m: 5.0,
+            heading: HeadingRule::FusedVector,
+            align_min_m: 30.0,
+            odometry_sigma_fraction: 0.03,
+            odometry_yaw_sigma_rad_per_m: 0.002,
+            fused_within_s: 2.5,
         }
     }
 }
@@ -86,6 +119,31 @@ impl GpsConfig {
                 "heading_min_baseline_m",
                 self.heading_min_baseline_m,
                 "a positive number of metres",
+            );
+        }
+        if !(self.align_min_m.is_finite() && self.align_min_m > 0.0) {
+            return bad(
+                "align_min_m",
+                self.align_min_m,
+                "a positive number of metres",
+            );
+        }
+        for (key, v) in [
+            ("odometry_sigma_fraction", self.odometry_sigma_fraction),
+            (
+                "odometry_yaw_sigma_rad_per_m",
+                self.odometry_yaw_sigma_rad_per_m,
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(key, v, "0 or a positive number");
+            }
+        }
+        if !(self.fused_within_s.is_finite() && self.fused_within_s > 0.0) {
+            return bad(
+                "fused_within_s",
+                self.fused_within_s,
+                "a positive number of seconds",
             );
         }
         Ok(())

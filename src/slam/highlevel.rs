@@ -21,6 +21,13 @@ pub enum GraphRequest {
     },
     /// Take node `node`'s SIFT fingerprint from this frame's stereo pair.
     Sift { node: usize },
+    /// A GPS fix fused into node `node` (see [`super::gps_fusion`]): its world pose and
+    /// covariance, an edge from the fixed node 0.
+    Anchor {
+        node: usize,
+        world_from_node: Pose2,
+        covariance: nalgebra::Matrix3<f64>,
+    },
 }
 
 /// The frame loop's view of the graph.
@@ -39,6 +46,8 @@ pub struct HighLevel {
     last_sift_m: f64,
     /// `landmarks_m[k]`: the landmarks of the sub-map that started at node `k`, in its frame.
     landmarks_m: Vec<Vec<nalgebra::Vector3<f64>>>,
+    /// Nodes placed by a GPS fix: a correction that does not cover them yet keeps them.
+    anchored: Vec<bool>,
 }
 
 /// One frame's high-level result.
@@ -64,6 +73,7 @@ impl HighLevel {
             sift_every_m: cfg.sift_every_m,
             last_sift_m: 0.0,
             landmarks_m: vec![Vec::new()],
+            anchored: vec![false],
         }
     }
 
@@ -87,6 +97,7 @@ impl HighLevel {
             self.odometry.push(z);
             self.landmarks_m[prev] = h.previous_landmarks_m.clone();
             self.landmarks_m.push(Vec::new());
+            self.anchored.push(false);
             let node = self.node();
             requests.push(GraphRequest::Node {
                 node,
@@ -147,13 +158,37 @@ impl HighLevel {
             .collect()
     }
 
+    /// Places node `node` at a fused GPS pose (the current node: later ones are re-chained
+    /// from it) and returns the graph's anchor request.
+    pub fn anchor(
+        &mut self,
+        node: usize,
+        world_from_node: Pose2,
+        covariance: nalgebra::Matrix3<f64>,
+    ) -> GraphRequest {
+        self.world_from_node[node] = world_from_node;
+        self.anchored[node] = true;
+        for k in node + 1..self.world_from_node.len() {
+            self.world_from_node[k] = self.world_from_node[k - 1].compose(&self.odometry[k - 1]);
+        }
+        self.last_world = None;
+        GraphRequest::Anchor {
+            node,
+            world_from_node,
+            covariance,
+        }
+    }
+
     /// Takes the graph worker's corrected `world_from_node` for nodes `0..corrected.len()`;
-    /// the nodes added since are re-chained from their odometry.
+    /// the nodes added since are re-chained from their odometry, except those a GPS fix placed.
     pub fn apply_correction(&mut self, corrected: &[Pose2]) {
         let n = corrected.len().min(self.world_from_node.len());
         self.world_from_node[..n].copy_from_slice(&corrected[..n]);
         for k in n.max(1)..self.world_from_node.len() {
-            self.world_from_node[k] = self.world_from_node[k - 1].compose(&self.odometry[k - 1]);
+            if !self.anchored[k] {
+                self.world_from_node[k] =
+                    self.world_from_node[k - 1].compose(&self.odometry[k - 1]);
+            }
         }
         self.last_world = None;
     }

@@ -75,7 +75,7 @@ fn hand_overs_become_nodes_and_each_turn_a_sift_fingerprint_at_the_next_node() {
         .flat_map(|f| &f.requests)
         .filter_map(|r| match r {
             GraphRequest::Node { node, .. } => Some(*node),
-            GraphRequest::Sift { .. } => None,
+            GraphRequest::Sift { .. } | GraphRequest::Anchor { .. } => None,
         })
         .collect();
     assert_eq!(
@@ -89,7 +89,7 @@ fn hand_overs_become_nodes_and_each_turn_a_sift_fingerprint_at_the_next_node() {
         .flat_map(|f| &f.requests)
         .filter_map(|r| match r {
             GraphRequest::Sift { node } => Some(*node),
-            GraphRequest::Node { .. } => None,
+            GraphRequest::Node { .. } | GraphRequest::Anchor { .. } => None,
         })
         .collect();
     assert!(turns >= 4, "{turns} turns");

@@ -49,6 +49,7 @@ mod constraint;
 pub mod estimate;
 pub mod fingerprint;
 pub mod gps;
+pub mod gps_fusion;
 pub mod graph;
 pub mod handover;
 pub mod highlevel;

@@ -121,6 +121,35 @@ impl Topo {
         k
     }
 
+    /// A GPS fix fused into `node` (thesis §5.7, the high level): an edge from the fixed node
+    /// 0 (`world_from_node` is then `node0_from_node`) with the fused covariance, and MLR
+    /// steps until it has converged. `false` if the covariance is not positive definite.
+    pub fn add_anchor(
+        &mut self,
+        node: usize,
+        world_from_node: Pose2,
+        covariance: &Matrix3<f64>,
+    ) -> bool {
+        let Some(information) = covariance
+            .try_inverse()
+            .filter(|o| o.iter().all(|v| v.is_finite()) && o.cholesky().is_some())
+        else {
+            return false;
+        };
+        let edge = Edge2 {
+            i: 0,
+            j: node,
+            z: world_from_node,
+            information: (information + information.transpose()) * 0.5,
+        };
+        if self.mlr.add_edge(edge).is_err() {
+            return false;
+        }
+        self.edge_covariance.push(*covariance);
+        self.unconverged = true;
+        true
+    }
+
     /// Takes the SIFT fingerprint of `node` from its stereo pair (eq. 5.7), looks for a loop
     /// among the earlier ones inside the region (§5.5), and on an accepted one adds the loop
     /// edge and runs MLR.

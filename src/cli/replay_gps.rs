@@ -1,0 +1,105 @@
+//! `navgate replay --gps on`: the dataset's receiver log fused at both levels
+//! ([`crate::slam::gps_fusion`]), and the rows it gives: the tangent plane of the ground truth's
+//! origin (or of the first valid fix without one), `lat`/`lon` filled, `source = fused` while
+//! fixes are being fused, `vision` while vision carries the vehicle alone, `none` before the
+//! first fixes have placed the vision frame.
+
+use crate::eval::{Source, TrajectoryRow};
+use crate::geo::{Enu, LocalTangentPlane, Wgs84};
+use crate::sensors::dataset::FrameSource;
+use crate::slam::gps::{measurement, GpsConfig, GpsError};
+use crate::slam::gps_fusion::GpsFusion;
+use crate::slam::graph::Pose2;
+use anyhow::{bail, Context};
+use std::collections::BTreeMap;
+
+/// What the log gave before fusion: usable fixes, and the others by reason.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct GpsInput {
+    pub epochs: usize,
+    pub usable: usize,
+    pub unusable: BTreeMap<String, usize>,
+    pub nmea_bad_lines: u64,
+}
+
+/// The fusion for `source`'s GPS log, in the tangent plane it returns.
+pub fn gps_fusion(
+    source: &dyn FrameSource,
+    cfg: GpsConfig,
+) -> anyhow::Result<(GpsFusion, LocalTangentPlane, GpsInput)> {
+    cfg.validate()?;
+    let Some(log) = source.gps_log() else {
+        bail!("--gps on: the dataset has no GPS log (gps.nmea)");
+    };
+    let origin = source
+        .ground_truth()
+        .and_then(|gt| gt.origin())
+        .or_else(|| {
+            log.fixes
+                .iter()
+                .find_map(|f| match (f.fix.valid, f.fix.lat_deg, f.fix.lon_deg) {
+                    (true, Some(lat), Some(lon)) => Some(Wgs84::new(lat, lon, 0.0)),
+                    _ => None,
+                })
+        })
+        .context("--gps on: the GPS log has no valid fix")?;
+    let ltp = LocalTangentPlane::new(origin).context("--gps on: the tangent plane's origin")?;
+    let mut input = GpsInput {
+        epochs: log.fixes.len(),
+        nmea_bad_lines: log.stats.bad(),
+        ..GpsInput::default()
+    };
+    let mut fixes = Vec::with_capacity(log.fixes.len());
+    for f in &log.fixes {
+        match measurement(&f.fix, &ltp, &cfg) {
+            Ok(m) => fixes.push((f.t_s, m)),
+            Err(e) => {
+                let reason = match e {
+                    GpsError::NotMeasured(_) => "not measured".to_string(),
+                    e => e.to_string(),
+                };
+                *input.unusable.entry(reason).or_default() += 1;
+            }
+        }
+    }
+    input.usable = fixes.len();
+    Ok((GpsFusion::new(cfg, fixes), ltp, input))
+}
+
+/// The row of a frame whose vehicle is at `world_from_vehicle` (the high level's world).
+pub fn fused_row(
+    t_s: f64,
+    world_from_vehicle: &Pose2,
+    sigma_m: (f64, f64),
+    gps: &GpsFusion,
+    ltp: &LocalTangentPlane,
+) -> TrajectoryRow {
+    let Some(enu_from_world) = gps.enu_from_world() else {
+        return TrajectoryRow {
+            t_s,
+            lat_deg: f64::NAN,
+            lon_deg: f64::NAN,
+            east_m: f64::NAN,
+            north_m: f64::NAN,
+            sigma_e_m: f64::NAN,
+            sigma_n_m: f64::NAN,
+            source: Source::None,
+        };
+    };
+    let p = enu_from_world.compose(world_from_vehicle);
+    let g = ltp.wgs84_from_enu(Enu::new(p.x, p.z, 0.0));
+    TrajectoryRow {
+        t_s,
+        lat_deg: g.lat_deg,
+        lon_deg: g.lon_deg,
+        east_m: p.x,
+        north_m: p.z,
+        sigma_e_m: sigma_m.0,
+        sigma_n_m: sigma_m.1,
+        source: if gps.fused_recently(t_s) {
+            Source::Fused
+        } else {
+            Source::Vision
+        },
+    }
+}

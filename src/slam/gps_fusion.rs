@@ -1,0 +1,305 @@
+//! GPS fused into the hierarchical SLAM on the frame side (thesis §5.7).
+//!
+//! Each fix becomes a hand-over: the low level starts a new sub-map at the vehicle, whose node
+//! is the fingerprint of that fix (fingerprints in step with the fixes), so the low-level
+//! filter is re-referenced to the fused pose by construction. At that node:
+//! - the vision prediction is the node's world pose with `P^G` by coupling summation from the
+//!   last fused node, `P_n = J_a·P_{n−1}·J_aᵀ + J_b·P_odo·J_bᵀ` (eq. 5.1-5.3, 5.25);
+//! - the fix, moved to the frame's time with the vehicle's velocity, is fused by the Kalman
+//!   update of the planar pose with `H = [I₂ 0]` (eq. 5.27-5.29), gated by its NIS;
+//! - the heading is the direction between consecutive fused positions (the thesis's rule) or
+//!   the Kalman update's ([`HeadingRule`]);
+//! - the fused pose replaces the node's world pose and goes to the graph as an anchor (an edge
+//!   from the fixed node 0), so the high level's MLR balances fixes, odometry and loops, and a
+//!   long outage's segment is corrected when the fixes return.
+//!
+//! Frames: the graph's `world` is the first camera's ground plane (`Pose2` `x`, `z`, `θ`);
+//! `enu_from_world` places it in the local tangent plane (`x` east, `z` north) once the fixes
+//! span `align_min_m`, by a rigid least-squares fit of the vision positions at the fix times
+//! to the fixes. Until then the fixes only align.
+
+use super::gps::{GpsConfig, GpsMeasurement, HeadingRule};
+use super::graph::{wrap_angle, Pose2};
+use super::handover::{compound_planar, planar_pose};
+use super::highlevel::{GraphRequest, HighLevel, HighLevelFrame};
+use super::lowlevel::LocalEstimate;
+use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
+use std::f64::consts::FRAC_PI_2;
+
+/// Counters of one run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct GpsFusionStats {
+    /// Fixes fused into a node.
+    pub fused: usize,
+    /// Fixes refused by the gate.
+    pub rejected: usize,
+    /// Fixes used for the alignment only.
+    pub aligning: usize,
+    /// Fixes overtaken by a later one before a frame could take them.
+    pub superseded: usize,
+    /// Times a run of more than [`MAX_REJECTED_IN_ROW`] refused fixes restarted the position
+    /// from the fix.
+    pub resets: usize,
+    /// Dataset time the vision frame was placed in the tangent plane.
+    pub aligned_at_s: Option<f64>,
+}
+
+/// After this many fixes in a row refused by the gate, the next one restarts the position: a
+/// gate that only ever compares with a wrong estimate would never let GPS back in.
+pub const MAX_REJECTED_IN_ROW: usize = 3;
+
+/// The frame side's GPS state.
+#[derive(Debug, Clone)]
+pub struct GpsFusion {
+    cfg: GpsConfig,
+    /// Usable fixes on dataset time, in order; `next` is the first not yet taken.
+    fixes: Vec<(f64, GpsMeasurement)>,
+    next: usize,
+    enu_from_world: Option<Pose2>,
+    /// Before the alignment: (vision position at the fix time, fix), world and ENU.
+    pairs: Vec<(Vector2<f64>, Vector2<f64>)>,
+    /// Covariance of the current node's world pose (zero until the alignment).
+    node_cov: Matrix3<f64>,
+    last_fused: Option<Vector2<f64>>,
+    last_fused_t_s: Option<f64>,
+    previous_world: Option<(f64, Vector2<f64>)>,
+    velocity_world: Vector2<f64>,
+    rejected_in_row: usize,
+    pub stats: GpsFusionStats,
+}
+
+impl GpsFusion {
+    /// `fixes`: the usable ones (see [`super::gps::measurement`]), with their dataset times.
+    pub fn new(cfg: GpsConfig, mut fixes: Vec<(f64, GpsMeasurement)>) -> Self {
+        fixes.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Self {
+            cfg,
+            fixes,
+            next: 0,
+            enu_from_world: None,
+            pairs: Vec::new(),
+            node_cov: Matrix3::zeros(),
+            last_fused: None,
+            last_fused_t_s: None,
+            previous_world: None,
+            velocity_world: Vector2::zeros(),
+            rejected_in_row: 0,
+            stats: GpsFusionStats::default(),
+        }
+    }
+
+    /// A fix at or before `t_s` waits: the frame at `t_s` should hand over.
+    pub fn fix_due(&self, t_s: f64) -> bool {
+        self.fixes.get(self.next).is_some_and(|(t, _)| *t <= t_s)
+    }
+
+    /// The tangent-plane pose of the graph's world frame, once aligned.
+    pub fn enu_from_world(&self) -> Option<Pose2> {
+        self.enu_from_world
+    }
+
+    /// Whether a fix was fused within `fused_within_s` before `t_s`.
+    pub fn fused_recently(&self, t_s: f64) -> bool {
+        self.last_fused_t_s
+            .is_some_and(|t| t_s - t <= self.cfg.fused_within_s)
+    }
+
+    /// 1σ (east, north) of the vehicle at `e` in the current node at `node_pose`: the node's
+    /// covariance and the sub-map's compounded (eq. 5.1-5.3), rotated into the tangent plane;
+    /// NaN before the alignment.
+    pub fn vehicle_sigma_enu_m(&self, node_pose: &Pose2, e: &LocalEstimate) -> (f64, f64) {
+        let Some(enu) = self.enu_from_world else {
+            return (f64::NAN, f64::NAN);
+        };
+        let (_, p) = compound_planar(
+            &node_pose.to_vector(),
+            &self.node_cov,
+            &planar_pose(&e.submap_from_vehicle),
+            &e.pose_covariance_planar,
+        );
+        let r = enu.rotation();
+        let p = r * p.fixed_view::<2, 2>(0, 0) * r.transpose();
+        (p[(0, 0)].max(0.0).sqrt(), p[(1, 1)].max(0.0).sqrt())
+    }
+
+    /// Follows one frame after [`HighLevel::on_estimate`]: at a hand-over with a fix due, fuses
+    /// it into the new node (see the module doc), anchors the node and re-places the vehicle in
+    /// `frame`.
+    pub fn on_estimate(
+        &mut self,
+        e: &LocalEstimate,
+        front: &mut HighLevel,
+        frame: &mut HighLevelFrame,
+    ) {
+        let p = frame.world_from_vehicle.translation();
+        if let Some((t0, p0)) = self.previous_world {
+            if e.t_s > t0 && !e.lost {
+                self.velocity_world = (p - p0) / (e.t_s - t0);
+            }
+        }
+        self.previous_world = Some((e.t_s, p));
+        let Some(h) = &e.handover else {
+            return;
+        };
+        let node = frame.node;
+        let previous = front.world_from_node()[node - 1].to_vector();
+        let odometry = planar_pose(&h.previous_from_new);
+        let d = odometry.xy().norm();
+        let (f, f_psi) = (
+            self.cfg.odometry_sigma_fraction * d,
+            self.cfg.odometry_yaw_sigma_rad_per_m * d,
+        );
+        let floor = Matrix3::from_diagonal(&Vector3::new(f * f, f * f, f_psi * f_psi));
+        // The graph's odometry edge gets the same floor, or MLR would trust the chain over the
+        // anchors and pull the nodes back along it.
+        for r in &mut frame.requests {
+            if let GraphRequest::Node {
+                node: n, odometry, ..
+            } = r
+            {
+                if *n == node {
+                    odometry.covariance += floor;
+                }
+            }
+        }
+        let (_, predicted_cov) = compound_planar(
+            &previous,
+            &self.node_cov,
+            &odometry,
+            &(h.pose_covariance_planar + floor),
+        );
+        self.node_cov = predicted_cov;
+        let Some((t_fix, fix)) = self.take_due(e.t_s) else {
+            return;
+        };
+        let x_pred = front.world_from_node()[node].to_vector();
+        let lag_s = e.t_s - t_fix;
+        let Some(enu_from_world) = self.enu_from_world else {
+            let at_fix = x_pred.xy() - self.velocity_world * lag_s;
+            self.align(at_fix, fix, e.t_s);
+            return;
+        };
+        let world_from_enu = enu_from_world.inverse();
+        let r = world_from_enu.rotation();
+        let z = r * fix.en_m + world_from_enu.translation() + self.velocity_world * lag_s;
+        let cov_z = r * fix.cov_m2 * r.transpose();
+        let fused = self.kalman(&x_pred, &z, &cov_z).or_else(|| {
+            self.rejected_in_row += 1;
+            (self.rejected_in_row > MAX_REJECTED_IN_ROW).then(|| {
+                // The fixes keep disagreeing: the vision estimate is what is wrong. Restart
+                // the position from the fix, keeping the heading and its uncertainty.
+                self.stats.resets += 1;
+                let mut cov = self.node_cov;
+                cov.fixed_view_mut::<2, 2>(0, 0).copy_from(&cov_z);
+                cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
+                cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
+                (Vector3::new(z.x, z.y, x_pred.z), cov)
+            })
+        });
+        let Some((mut x, mut cov)) = fused else {
+            self.stats.rejected += 1;
+            return;
+        };
+        self.rejected_in_row = 0;
+        let consecutive = self
+            .last_fused_t_s
+            .is_some_and(|t| e.t_s - t <= self.cfg.fused_within_s);
+        if self.cfg.heading == HeadingRule::FusedVector && consecutive {
+            if let Some(prev) = self.last_fused {
+                let d = x.xy() - prev;
+                if d.norm() >= self.cfg.heading_min_baseline_m {
+                    x.z = d.y.atan2(d.x) - FRAC_PI_2;
+                    // σψ² ≈ (σ²_now + σ²_prev) / d², across the baseline.
+                    let var = (cov.fixed_view::<2, 2>(0, 0).trace() + 1e-6) / d.norm_squared();
+                    cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
+                    cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
+                    cov[(2, 2)] = var;
+                }
+            }
+        }
+        x.z = wrap_angle(x.z);
+        let pose = Pose2::from_vector(&x);
+        frame.requests.push(front.anchor(node, pose, cov));
+        frame.world_from_vehicle =
+            pose.compose(&Pose2::from_vector(&planar_pose(&e.submap_from_vehicle)));
+        self.node_cov = cov;
+        self.last_fused = Some(x.xy());
+        self.last_fused_t_s = Some(e.t_s);
+        self.stats.fused += 1;
+    }
+
+    /// The latest fix at or before `t_s`; earlier ones not taken are superseded.
+    fn take_due(&mut self, t_s: f64) -> Option<(f64, GpsMeasurement)> {
+        let mut taken = None;
+        while let Some(&(t, m)) = self.fixes.get(self.next) {
+            if t > t_s {
+                break;
+            }
+            if taken.is_some() {
+                self.stats.superseded += 1;
+            }
+            taken = Some((t, m));
+            self.next += 1;
+        }
+        taken
+    }
+
+    /// `x⁺ = x + K·ν`, `K = P·Hᵀ·S⁻¹`, `S = H·P·Hᵀ + R`, `P⁺ = (I − K·H)·P·(I − K·H)ᵀ + K·R·Kᵀ`
+    /// with `H = [I₂ 0]`; `None` when the NIS `νᵀS⁻¹ν` fails the gate.
+    fn kalman(
+        &self,
+        x: &Vector3<f64>,
+        z: &Vector2<f64>,
+        r: &Matrix2<f64>,
+    ) -> Option<(Vector3<f64>, Matrix3<f64>)> {
+        let h = Matrix2x3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        let p = self.node_cov;
+        let s = h * p * h.transpose() + r;
+        let s_inv = s.try_inverse()?;
+        let nu = z - x.xy();
+        let nis = nu.dot(&(s_inv * nu));
+        if self.cfg.gate_chi2 > 0.0 && nis > self.cfg.gate_chi2 {
+            return None;
+        }
+        let k: Matrix3x2<f64> = p * h.transpose() * s_inv;
+        let i_kh = Matrix3::identity() - k * h;
+        let cov = i_kh * p * i_kh.transpose() + k * r * k.transpose();
+        Some((x + k * nu, (cov + cov.transpose()) * 0.5))
+    }
+
+    /// Collects `(vision, fix)` pairs until the fixes span `align_min_m`, then fits
+    /// `enu_from_world`: `θ = atan2(Σ w×g, Σ w·g)` over the centred pairs, `t = ḡ − R(θ)·w̄`.
+    /// The node's covariance starts as the fix's, with `σψ² = 2σ²/span²`.
+    fn align(&mut self, world: Vector2<f64>, fix: GpsMeasurement, t_s: f64) {
+        self.stats.aligning += 1;
+        self.pairs.push((world, fix.en_m));
+        let first = self.pairs[0].1;
+        let span = (fix.en_m - first).norm();
+        if span < self.cfg.align_min_m {
+            return;
+        }
+        let n = self.pairs.len() as f64;
+        let w_mean = self.pairs.iter().map(|p| p.0).sum::<Vector2<f64>>() / n;
+        let g_mean = self.pairs.iter().map(|p| p.1).sum::<Vector2<f64>>() / n;
+        let (mut cross, mut dot) = (0.0, 0.0);
+        for (w, g) in &self.pairs {
+            let (a, b) = (w - w_mean, g - g_mean);
+            cross += a.x * b.y - a.y * b.x;
+            dot += a.dot(&b);
+        }
+        let theta = cross.atan2(dot);
+        let t = g_mean - super::graph::pose2::rotation(theta) * w_mean;
+        self.enu_from_world = Some(Pose2::new(t.x, t.y, theta));
+        let r = super::graph::pose2::rotation(-theta);
+        let mut cov = Matrix3::zeros();
+        cov.fixed_view_mut::<2, 2>(0, 0)
+            .copy_from(&(r * fix.cov_m2 * r.transpose()));
+        cov[(2, 2)] = 2.0 * fix.cov_m2.trace() / (span * span);
+        self.node_cov = cov;
+        self.stats.aligned_at_s = Some(t_s);
+    }
+}
+
+#[cfg(test)]
+#[path = "gps_fusion_tests.rs"]
+mod tests;

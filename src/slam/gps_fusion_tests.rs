@@ -1,0 +1,187 @@
+use super::*;
+use crate::rng::SplitMix64;
+use crate::slam::fingerprint::FingerprintConfig;
+use crate::slam::handover::Handover;
+use crate::slam::highlevel::GraphRequest;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+/// A level pose at `(x, z)` heading `θ` as the low level gives it.
+fn iso(p: &Pose2) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(p.x, 0.0, p.z),
+        UnitQuaternion::from_axis_angle(&nalgebra::Vector3::y_axis(), -p.theta),
+    )
+}
+
+/// Where the vision frame truly lies in the tangent plane.
+const ENU_FROM_WORLD: Pose2 = Pose2 {
+    x: 100.0,
+    z: -50.0,
+    theta: 0.7,
+};
+
+struct Drive {
+    /// Per frame: (t, true world pose, fused world pose of the vehicle).
+    frames: Vec<(f64, Pose2, Pose2)>,
+    anchors: usize,
+    fusion: GpsFusion,
+}
+
+/// 10 Hz frames over `seconds` at 10 m/s, turning left at 0.1 rad/s between 20 s and 35 s.
+/// The vision odometry is 3 % short (a biased low level); fixes at every whole second with
+/// σ = 3 m noise, one of them 60 m off (multipath) at `jump_s`. Each fix hands over.
+fn drive(seconds: f64, jump_s: f64, cfg: GpsConfig) -> Drive {
+    let dt = 0.1;
+    let mut rng = SplitMix64::new(7, 3);
+    let steps = (seconds / dt) as usize;
+    let truth_step = |k: usize| {
+        let t = k as f64 * dt;
+        let omega = if (20.0..35.0).contains(&t) { 0.1 } else { 0.0 };
+        Pose2::new(0.0, 10.0 * dt, omega * dt)
+    };
+    let sigma = 3.0;
+    let fixes: Vec<(f64, GpsMeasurement)> = {
+        let mut truth = Pose2::IDENTITY;
+        let mut out = Vec::new();
+        for k in 0..=steps {
+            if k > 0 {
+                truth = truth.compose(&truth_step(k));
+            }
+            if k % 10 == 0 && k > 0 {
+                let t = k as f64 * dt;
+                let enu = ENU_FROM_WORLD.compose(&truth).translation();
+                let jump = if (t - jump_s).abs() < 1e-9 { 60.0 } else { 0.0 };
+                let noise = Vector2::new(rng.normal(), rng.normal()) * sigma;
+                out.push((
+                    t,
+                    GpsMeasurement {
+                        en_m: enu + noise + Vector2::new(jump, 0.0),
+                        cov_m2: Matrix2::identity() * sigma * sigma,
+                        from_gst: false,
+                    },
+                ));
+            }
+        }
+        out
+    };
+    let mut fusion = GpsFusion::new(cfg, fixes);
+    let mut front = HighLevel::new(FingerprintConfig::default());
+    let (mut truth, mut local) = (Pose2::IDENTITY, Pose2::IDENTITY);
+    let mut frames = Vec::new();
+    let mut anchors = 0;
+    for k in 1..=steps {
+        let t = k as f64 * dt;
+        let step = truth_step(k);
+        truth = truth.compose(&step);
+        // The vision's step: 3 % short.
+        local = local.compose(&Pose2::new(0.0, step.z * 0.97, step.theta));
+        let handover = fusion.fix_due(t + 1e-9).then(|| {
+            let h = Handover {
+                submap: 0,
+                previous_from_new: iso(&local),
+                pose_covariance_planar: Matrix3::from_diagonal(&nalgebra::Vector3::new(
+                    0.01, 0.04, 1e-5,
+                )),
+                moved: 0,
+                previous_landmarks_m: Vec::new(),
+            };
+            local = Pose2::IDENTITY;
+            h
+        });
+        let e = LocalEstimate::for_test(t + 1e-9, iso(&local), handover, Vec::new());
+        let mut frame = front.on_estimate(&e);
+        fusion.on_estimate(&e, &mut front, &mut frame);
+        anchors += frame
+            .requests
+            .iter()
+            .filter(|r| matches!(r, GraphRequest::Anchor { .. }))
+            .count();
+        frames.push((t, truth, frame.world_from_vehicle));
+    }
+    Drive {
+        frames,
+        anchors,
+        fusion,
+    }
+}
+
+/// Error of the fused estimate in the tangent plane at the last frame, and the vision-only
+/// error there (the odometry chained, 3 % short, through the fitted alignment).
+fn final_error_m(d: &Drive) -> f64 {
+    let enu = d.fusion.enu_from_world().expect("aligned");
+    let (_, truth, est) = d.frames.last().expect("frames");
+    let t = ENU_FROM_WORLD.compose(truth).translation();
+    (enu.compose(est).translation() - t).norm()
+}
+
+#[test]
+fn fixes_align_the_vision_frame_then_hold_a_biased_odometry_to_the_road() {
+    let d = drive(60.0, f64::NAN, GpsConfig::default());
+    let enu = d.fusion.enu_from_world().expect("aligned");
+    // Four fixes of σ 3 m over 30 m fix the frame's rotation to σ ≈ 0.1 rad; the fused
+    // nodes' headings absorb the rest.
+    assert!((enu.theta - ENU_FROM_WORLD.theta).abs() < 0.3, "{enu:?}");
+    let aligned_at = d.fusion.stats.aligned_at_s.expect("aligned");
+    // The fixes from 1 s on span 30 m (10 m/s) after 3-4 s, give or take their noise.
+    assert!(aligned_at <= 6.0 + 1e-6, "aligned at {aligned_at} s");
+    let s = d.fusion.stats;
+    assert_eq!(s.aligning, aligned_at.round() as usize);
+    assert_eq!(
+        s.aligning + s.fused + s.rejected + s.superseded,
+        60,
+        "{s:?}"
+    );
+    assert!(s.rejected <= 1, "{s:?}");
+    assert_eq!(d.anchors, d.fusion.stats.fused);
+    // 600 m driven: the 3 % short odometry alone would be ~18 m off; fused, within a few σ.
+    let err = final_error_m(&d);
+    assert!(err < 6.0, "fused error {err} m");
+    assert!(d.fusion.fused_recently(60.0));
+    assert!(!d.fusion.fused_recently(63.0));
+}
+
+#[test]
+fn the_gate_refuses_a_multipath_jump_that_the_thesis_rule_takes() {
+    let gated = drive(40.0, 30.0, GpsConfig::default());
+    assert_eq!(gated.fusion.stats.rejected, 1, "{:?}", gated.fusion.stats);
+    let thesis = drive(
+        40.0,
+        30.0,
+        GpsConfig {
+            gate_chi2: 0.0,
+            ..GpsConfig::default()
+        },
+    );
+    assert_eq!(thesis.fusion.stats.rejected, 0);
+    // Right after the jump the ungated estimate is pulled tens of metres off, the gated not.
+    let at = |d: &Drive| {
+        let enu = d.fusion.enu_from_world().expect("aligned");
+        let (_, truth, est) = d.frames.iter().find(|f| f.0 >= 30.05).expect("frame");
+        (enu.compose(est).translation() - ENU_FROM_WORLD.compose(truth).translation()).norm()
+    };
+    assert!(at(&gated) < 6.0, "gated {}", at(&gated));
+    assert!(
+        at(&thesis) > 2.0 * at(&gated).max(4.0),
+        "ungated {}",
+        at(&thesis)
+    );
+}
+
+#[test]
+fn both_heading_rules_keep_the_course_through_the_turn() {
+    for heading in [HeadingRule::FusedVector, HeadingRule::Kalman] {
+        let d = drive(
+            50.0,
+            f64::NAN,
+            GpsConfig {
+                heading,
+                ..GpsConfig::default()
+            },
+        );
+        let enu = d.fusion.enu_from_world().expect("aligned");
+        let (_, truth, est) = d.frames.last().expect("frames");
+        let dpsi = wrap_angle(enu.compose(est).theta - ENU_FROM_WORLD.compose(truth).theta);
+        assert!(dpsi.abs() < 0.15, "{heading:?}: heading off by {dpsi} rad");
+        assert!(final_error_m(&d) < 6.0, "{heading:?}");
+    }
+}
