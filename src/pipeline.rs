@@ -387,6 +387,8 @@ pub struct HighLevelRun {
     pub worker: GraphWorker,
     /// GPS fused at both levels (`replay --gps on`).
     pub gps: Option<GpsFusion>,
+    /// Wall time of each fix's fusion on the frame side (the frames that took one), ms.
+    pub gps_fix_ms: Vec<f64>,
 }
 
 /// Frames decoded ahead of the SLAM in a replay.
@@ -446,7 +448,13 @@ pub fn replay_dataset(
                     }
                     let mut frame = h.front.on_estimate(&estimate);
                     if let Some(g) = h.gps.as_mut() {
+                        let before = (g.stats.fused, g.stats.rejected, g.stats.aligning);
+                        let started = std::time::Instant::now();
                         g.on_estimate(&estimate, &mut h.front, &mut frame);
+                        let took_ms = started.elapsed().as_secs_f64() * 1e3;
+                        if (g.stats.fused, g.stats.rejected, g.stats.aligning) != before {
+                            h.gps_fix_ms.push(took_ms);
+                        }
                     }
                     h.worker.send(&frame.requests, &f.left, &f.right);
                     if frame.request_handover {

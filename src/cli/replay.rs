@@ -81,6 +81,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
             front: HighLevel::new(fingerprints),
             worker: GraphWorker::spawn(topo)?,
             gps: gps.as_ref().map(|g| g.0.clone()),
+            gps_fix_ms: Vec::new(),
         })
     } else {
         None
@@ -189,7 +190,14 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
             write_high_level(&out_dir, &topo, &outcomes, &local_rows, &node_times, place)?;
             let gps_json = match (&h.gps, &gps) {
                 (Some(g), Some((_, _, input))) => {
-                    serde_json::json!({ "input": input, "fusion": g.stats })
+                    let mut ms = h.gps_fix_ms.clone();
+                    ms.sort_by(f64::total_cmp);
+                    serde_json::json!({
+                        "input": input,
+                        "fusion": g.stats,
+                        "median_fix_ms": ms.get(ms.len() / 2),
+                        "max_fix_ms": ms.last(),
+                    })
                 }
                 _ => serde_json::Value::Null,
             };
