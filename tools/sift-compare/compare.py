@@ -149,10 +149,9 @@ def run_opencv(scratch, names, repeats):
     return feats, timing
 
 
-def run_ours(binary, scratch, names, repeats, upsample):
-    out = os.path.join(scratch, "ours_up" if upsample else "ours")
-    cmd = [binary, "--out", out, "--repeats", str(repeats)]
-    cmd += ["--upsample"] if upsample else []
+def run_ours(binary, scratch, names, repeats, label, flags):
+    out = os.path.join(scratch, label)
+    cmd = [binary, "--out", out, "--repeats", str(repeats)] + flags
     cmd += [os.path.join(scratch, n + ".png") for n in names]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     with open(os.path.join(out, "timing.json")) as f:
@@ -252,7 +251,9 @@ def score(fa, fb, pair, shape_a, shape_b):
 def main():
     ap = argparse.ArgumentParser()
     root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
-    ap.add_argument("--bin", default=os.path.join(root, "target", "release", "examples", "sift_dump"))
+    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(root, "target"))
+    ap.add_argument("--bin", default=os.path.join(target, "release", "examples", "sift_dump"),
+                    help="sift_dump binary (default: $CARGO_TARGET_DIR or ./target, release)")
     ap.add_argument("--scratch", default="/work/scratch/sift-compare")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=2, help="timing rounds, detectors alternating")
@@ -264,7 +265,7 @@ def main():
     names = sorted({p["a"] for p in pairs} | {p["b"] for p in pairs} | set(base_views))
     timed = set(base_views)
     detectors = {}
-    modes = [("ours", False)] + ([("ours_up", True)] if args.upsample_too else [])
+    modes = [("ours", [])] + ([("ours_up", ["--upsample"])] if args.upsample_too else [])
     # Timed images: the detectors alternate for --rounds rounds (the machine is shared);
     # per image the smallest median counts. Then the other images, untimed.
     timing = {}
@@ -273,14 +274,14 @@ def main():
             if up is None:
                 f, t = run_opencv(img_dir, sorted(timed), args.repeats)
             else:
-                f, t = run_ours(args.bin, img_dir, sorted(timed), args.repeats, up)
+                f, t = run_ours(args.bin, img_dir, sorted(timed), args.repeats, label, up)
             detectors[label] = f
             prev = timing.setdefault(label, t)
             timing[label] = {n: tuple(map(min, prev[n], t[n])) for n in t}
     rest = sorted(set(names) - timed)
     for label, up in modes + [("opencv", None)]:
         f = run_opencv(img_dir, rest, 1)[0] if up is None else run_ours(
-            args.bin, img_dir, rest, 1, up)[0]
+            args.bin, img_dir, rest, 1, label, up)[0]
         detectors[label] = ({**detectors[label], **f}, timing[label])
     shapes = {n: cv2.imread(os.path.join(img_dir, n + ".png"), cv2.IMREAD_GRAYSCALE).shape
               for n in names}
