@@ -1,6 +1,6 @@
 //! Writes our SIFT features of PNG images as CSV, with timings, for `tools/sift-compare`.
 //!
-//! `cargo run --release --example sift_dump -- --out DIR [--repeats N] [--upsample]
+//! `cargo run --release --example sift_dump -- --out DIR [--repeats N] [--upsample [--coarse]]
 //!  [--max-features N] IMAGE.png...`
 //!
 //! For each image `DIR/<stem>.csv`: a header, then one row per feature
@@ -48,6 +48,7 @@ fn main() -> Result<()> {
                 params.max_features = Some(args.next().context("--max-features N")?.parse()?)
             }
             "--upsample" => params.upsample = true,
+            "--coarse" => params.coarse_descriptors = true,
             _ if a.starts_with("--") => bail!("unknown option {a}"),
             _ => images.push(PathBuf::from(a)),
         }

@@ -17,7 +17,8 @@ the detectors alternating for --rounds rounds (smallest median per image kept).
 
 Run (from the repository root, venv with opencv-python-headless and numpy):
   cargo build --release --example sift_dump
-  /work/scratch/venv-cv/bin/python tools/sift-compare/compare.py [--upsample-too] [--native]
+  /work/scratch/venv-cv/bin/python tools/sift-compare/compare.py [--upsample-too] [--coarse-too]
+      [--native]
 Prints a table, then a last line of JSON.
 """
 
@@ -258,6 +259,8 @@ def main():
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=2, help="timing rounds, detectors alternating")
     ap.add_argument("--upsample-too", action="store_true", help="also our up-sampled first octave")
+    ap.add_argument("--coarse-too", action="store_true",
+                    help="also up-sampled with input-resolution descriptors")
     ap.add_argument("--native", action="store_true", help="also Middlebury at 741x500")
     args = ap.parse_args()
     img_dir = os.path.join(args.scratch, "images")
@@ -266,6 +269,7 @@ def main():
     timed = set(base_views)
     detectors = {}
     modes = [("ours", [])] + ([("ours_up", ["--upsample"])] if args.upsample_too else [])
+    modes += [("ours_coarse", ["--upsample", "--coarse"])] if args.coarse_too else []
     # Timed images: the detectors alternate for --rounds rounds (the machine is shared);
     # per image the smallest median counts. Then the other images, untimed.
     timing = {}

@@ -50,6 +50,11 @@ pub struct SiftParams {
     /// First octave from the input up-sampled ×2, features down to σ ≈ 0.9 px (OpenCV's
     /// default, `true`); here `false`, features from σ ≈ 1.8 px, ~4× faster.
     pub upsample: bool,
+    /// With `upsample`: orientations and descriptors of the octave −1 keypoints from the
+    /// input-resolution copy of their level (every second pixel, `L(2x, 2y)`: the same blur
+    /// in input pixels), at `(x/2, y/2, σ/2)`, so a quarter of the samples and no
+    /// double-size gradient maps; detection is unchanged. `false` by default.
+    pub coarse_descriptors: bool,
 }
 
 impl Default for SiftParams {
@@ -62,6 +67,7 @@ impl Default for SiftParams {
             edge_threshold: 10.0,
             max_features: None,
             upsample: false,
+            coarse_descriptors: false,
         }
     }
 }
@@ -109,21 +115,30 @@ pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeat
         },
     );
     // Gradient maps of the Gaussian levels that hold keypoints, built once each.
+    let coarse = params.upsample && params.coarse_descriptors;
     let levels = s + 3;
     let mut grads: Vec<Option<GradientMap>> = vec![None; octaves.len() * levels];
+    // Per extremum: its gradient map, position and σ in that map's pixels, input px per pixel.
+    let mut at: Vec<(usize, f32, f32, f32, f32)> = Vec::with_capacity(extrema.len());
     let mut oriented: Vec<(usize, f32)> = Vec::with_capacity(extrema.len() * 5 / 4);
     let mut angles = Vec::with_capacity(4);
-    let mut keys = Vec::with_capacity(extrema.len());
     for (ei, e) in extrema.iter().enumerate() {
         let k = e.octave * levels + e.layer;
-        if grads[k].is_none() {
-            grads[k] = Some(orientation::gradient_map(&octaves[e.octave].gauss[e.layer]));
-        }
-        keys.push(k);
+        let oct = &octaves[e.octave];
+        let half = coarse && oct.index < 0;
+        let g = grads[k].get_or_insert_with(|| {
+            let level = &oct.gauss[e.layer];
+            if half {
+                orientation::gradient_map(&pyramid::downsample2(level))
+            } else {
+                orientation::gradient_map(level)
+            }
+        });
+        let f = if half { 0.5 } else { 1.0 };
+        let a = (k, f * e.x, f * e.y, f * e.sigma_octave, oct.step() / f);
         angles.clear();
-        if let Some(g) = grads[k].as_ref() {
-            orientation::orientations(g, e.x, e.y, e.sigma_octave, &mut angles);
-        }
+        orientation::orientations(g, a.1, a.2, a.3, &mut angles);
+        at.push(a);
         oriented.extend(angles.iter().map(|&a| (ei, a)));
     }
     oriented.sort_by(|a, b| extrema[b.0].response.total_cmp(&extrema[a.0].response));
@@ -135,15 +150,15 @@ pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeat
         .iter()
         .filter_map(|&(ei, angle)| {
             let e = &extrema[ei];
-            let g = grads[keys[ei]].as_ref()?;
-            let step = octaves[e.octave].step();
+            let (k, x, y, sigma, step) = at[ei];
+            let g = grads[k].as_ref()?;
             Some(SiftFeature {
-                px: Vector2::new(f64::from(e.x * step), f64::from(e.y * step)),
-                scale_px: e.sigma_octave * step,
+                px: Vector2::new(f64::from(x * step), f64::from(y * step)),
+                scale_px: sigma * step,
                 orientation_rad: angle,
                 response: e.response,
                 octave: octaves[e.octave].index,
-                descriptor: descriptor::describe(g, e.x, e.y, e.sigma_octave, angle, &mut scratch),
+                descriptor: descriptor::describe(g, x, y, sigma, angle, &mut scratch),
             })
         })
         .collect()
