@@ -50,10 +50,11 @@ pub struct SiftParams {
     /// First octave from the input up-sampled ×2, features down to σ ≈ 0.9 px (OpenCV's
     /// default, `true`); here `false`, features from σ ≈ 1.8 px, ~4× faster.
     pub upsample: bool,
-    /// With `upsample`: orientations and descriptors of the octave −1 keypoints from the
-    /// input-resolution copy of their level (every second pixel, `L(2x, 2y)`: the same blur
-    /// in input pixels), at `(x/2, y/2, σ/2)`, so a quarter of the samples and no
-    /// double-size gradient maps; detection is unchanged. `false` by default.
+    /// Orientations and descriptors from every second pixel of the keypoint's level,
+    /// `L'(x, y) = L(2x, 2y)` (the same blur in input pixels, at least σ₀/2 = 0.8 of its
+    /// pixels), at `(x/2, y/2, σ/2)`: a quarter of the samples and of the gradient maps;
+    /// detection is unchanged. With `upsample` this keeps OpenCV's quality at ~70 % of the
+    /// time (README "## SIFT"). `false` by default.
     pub coarse_descriptors: bool,
 }
 
@@ -115,17 +116,17 @@ pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeat
         },
     );
     // Gradient maps of the Gaussian levels that hold keypoints, built once each.
-    let coarse = params.upsample && params.coarse_descriptors;
     let levels = s + 3;
     let mut grads: Vec<Option<GradientMap>> = vec![None; octaves.len() * levels];
     // Per extremum: its gradient map, position and σ in that map's pixels, input px per pixel.
+    let half = params.coarse_descriptors;
+    let f = if half { 0.5 } else { 1.0 };
     let mut at: Vec<(usize, f32, f32, f32, f32)> = Vec::with_capacity(extrema.len());
     let mut oriented: Vec<(usize, f32)> = Vec::with_capacity(extrema.len() * 5 / 4);
     let mut angles = Vec::with_capacity(4);
     for (ei, e) in extrema.iter().enumerate() {
         let k = e.octave * levels + e.layer;
         let oct = &octaves[e.octave];
-        let half = coarse && oct.index < 0;
         let g = grads[k].get_or_insert_with(|| {
             let level = &oct.gauss[e.layer];
             if half {
@@ -134,7 +135,6 @@ pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeat
                 orientation::gradient_map(level)
             }
         });
-        let f = if half { 0.5 } else { 1.0 };
         let a = (k, f * e.x, f * e.y, f * e.sigma_octave, oct.step() / f);
         angles.clear();
         orientation::orientations(g, a.1, a.2, a.3, &mut angles);

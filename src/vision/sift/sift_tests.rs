@@ -312,7 +312,7 @@ fn kitti_stereo_matches_lie_on_epipolar_rows() {
 
 #[test]
 fn coarse_descriptors_agree_with_the_full_resolution_ones() {
-    // A scene rendered at half size: many keypoints below σ = 1.8 px, in octave −1.
+    // A scene rendered at half size: many keypoints below σ = 1.8 px (octave −1).
     let (w, h) = (200u32, 160u32);
     let scene = Scene::new(13, f64::from(2 * w), f64::from(2 * h));
     let img = scene.render(w, h, |p| 2.0 * p, |v| v);
@@ -328,42 +328,30 @@ fn coarse_descriptors_agree_with_the_full_resolution_ones() {
         detect_and_describe(&img, &full),
         detect_and_describe(&img, &coarse),
     );
-    // Octaves ≥ 0 are untouched.
-    let upper = |f: &[SiftFeature]| {
-        f.iter()
-            .filter(|f| f.octave >= 0)
-            .cloned()
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(upper(&fa), upper(&fb));
-    // Octave −1: the same detections; orientations and descriptors from the half-resolution
-    // gradients.
-    let (la, lb): (Vec<_>, Vec<_>) = (
-        fa.iter().filter(|f| f.octave < 0).cloned().collect(),
-        fb.iter().filter(|f| f.octave < 0).cloned().collect(),
-    );
-    let pairs = correspondences(&lb, &la, |p| p, 0.0, 1e-3);
+    // The same detections; orientations and descriptors from the half-resolution gradients.
+    let fine = fb.iter().filter(|f| f.octave < 0).count();
+    let pairs = correspondences(&fb, &fa, |p| p, 0.0, 1e-3);
     let turn = |&(i, j): &(usize, usize)| {
-        let d = f64::from(la[j].orientation_rad) - f64::from(lb[i].orientation_rad);
+        let d = f64::from(fa[j].orientation_rad) - f64::from(fb[i].orientation_rad);
         angle_diff(d, 0.0).abs()
     };
     let close: Vec<_> = pairs.iter().filter(|p| turn(p) < 0.1).copied().collect();
     let dist = |i: usize, j: usize| {
-        f64::from(squared_distance(&lb[i].descriptor, &la[j].descriptor)).sqrt()
+        f64::from(squared_distance(&fb[i].descriptor, &fa[j].descriptor)).sqrt()
     };
     let same = median(close.iter().map(|&(i, j)| dist(i, j)).collect());
     let other = median(close.windows(2).map(|p| dist(p[0].0, p[1].1)).collect());
     println!(
-        "octave −1: {} of {} features located as the full ones ({} of those), {} within \
-         0.1 rad; median distance {same:.0} (non-corresponding {other:.0})",
+        "{} of {} features ({fine} in octave −1) located as the full ones ({} of those), {} \
+         within 0.1 rad; median distance {same:.0} (non-corresponding {other:.0})",
         pairs.len(),
-        lb.len(),
-        la.len(),
+        fb.len(),
+        fa.len(),
         close.len()
     );
-    assert!(lb.len() > 40 && lb.len() as f64 > 0.3 * fb.len() as f64);
-    assert_eq!(pairs.len(), lb.len());
-    // Measured: 179 of 225 (the orientation histograms see a quarter of the samples).
+    assert!(fine > 40 && fine as f64 > 0.3 * fb.len() as f64);
+    assert_eq!(pairs.len(), fb.len());
+    // Measured: 311 of 393 (the orientation histograms see a quarter of the samples).
     assert!(close.len() as f64 >= 0.75 * pairs.len() as f64);
     assert!(same < 0.3 * other, "{same} vs {other}");
 }
