@@ -91,39 +91,76 @@ fn reflect(i: isize, n: usize) -> usize {
 /// Separable Gaussian blur of `src` into `dst` (resized to match): rows into `tmp`, then
 /// columns.
 pub(crate) fn blur(src: &Plane, sigma: f32, dst: &mut Plane, tmp: &mut Vec<f32>) {
+    blur_into(src, sigma, dst, None, tmp);
+}
+
+/// [`blur`], also writing `dog = dst − src` row by row while the rows are in cache.
+pub(crate) fn blur_and_dog(
+    src: &Plane,
+    sigma: f32,
+    dst: &mut Plane,
+    dog: &mut Plane,
+    tmp: &mut Vec<f32>,
+) {
+    blur_into(src, sigma, dst, Some(dog), tmp);
+}
+
+/// The row pass goes into a ring of `m = 2r + 1` lines (`tmp`; source row `j` in slot
+/// `j mod m`), filled just ahead of the column pass: output row `y` needs rows
+/// `reflect(y − r … y + r)`, all within the `m` rows ending at `min(y + r, h − 1)`.
+fn blur_into(
+    src: &Plane,
+    sigma: f32,
+    dst: &mut Plane,
+    mut dog: Option<&mut Plane>,
+    tmp: &mut Vec<f32>,
+) {
     let (w, h) = (src.w, src.h);
     let k = gaussian_half_kernel(sigma);
     let r = k.len() - 1;
+    let m = 2 * r + 1;
     tmp.clear();
+    tmp.resize(m * w, 0.0);
     let mut pad = vec![0.0f32; w + 2 * r];
     let mut out = vec![0.0f32; w];
-    for y in 0..h {
-        let row = src.row(y);
-        pad[r..r + w].copy_from_slice(row);
-        for p in (0..r).chain(r + w..w + 2 * r) {
-            pad[p] = row[reflect(p as isize - r as isize, w)];
-        }
-        taps(
-            &k,
-            &pad[r..r + w],
-            |i| (&pad[r - i..r - i + w], &pad[r + i..r + i + w]),
-            &mut out,
-        );
-        tmp.extend_from_slice(&out);
-    }
     dst.w = w;
     dst.h = h;
     dst.data.clear();
     dst.data.reserve(w * h);
-    let tmp = &tmp[..];
-    let line = |y: usize| &tmp[y * w..(y + 1) * w];
+    if let Some(d) = dog.as_deref_mut() {
+        (d.w, d.h) = (w, h);
+        d.data.clear();
+        d.data.reserve(w * h);
+    }
+    let mut filled = 0;
     for y in 0..h {
+        while filled <= (y + r).min(h - 1) {
+            let row = src.row(filled);
+            pad[r..r + w].copy_from_slice(row);
+            for p in (0..r).chain(r + w..w + 2 * r) {
+                pad[p] = row[reflect(p as isize - r as isize, w)];
+            }
+            let slot = filled % m;
+            taps(
+                &k,
+                &pad[r..r + w],
+                |i| (&pad[r - i..r - i + w], &pad[r + i..r + i + w]),
+                &mut tmp[slot * w..(slot + 1) * w],
+            );
+            filled += 1;
+        }
+        let ring = &tmp[..];
+        let line = |j: usize| &ring[(j % m) * w..(j % m + 1) * w];
         let pair = |i: usize| {
             let (a, b) = (y as isize - i as isize, (y + i) as isize);
             (line(reflect(a, h)), line(reflect(b, h)))
         };
         taps(&k, line(y), pair, &mut out);
         dst.data.extend_from_slice(&out);
+        if let Some(d) = dog.as_deref_mut() {
+            d.data
+                .extend(out.iter().zip(src.row(y)).map(|(&b, &a)| b - a));
+        }
     }
 }
 
@@ -263,24 +300,13 @@ pub(crate) fn build(img: &GrayImage, spec: &PyramidSpec) -> Vec<Octave> {
         }
         let mut gauss = Vec::with_capacity(s + 3);
         gauss.push(std::mem::replace(&mut level0, Plane::zeros(0, 0)));
+        let mut dog = Vec::with_capacity(s + 2);
         for &si in &sig[1..] {
-            let mut next = Plane::zeros(0, 0);
-            blur(&gauss[gauss.len() - 1], si, &mut next, &mut tmp);
+            let (mut next, mut d) = (Plane::zeros(0, 0), Plane::zeros(0, 0));
+            blur_and_dog(&gauss[gauss.len() - 1], si, &mut next, &mut d, &mut tmp);
             gauss.push(next);
+            dog.push(d);
         }
-        let dog = gauss
-            .windows(2)
-            .map(|pair| Plane {
-                w: pair[0].w,
-                h: pair[0].h,
-                data: pair[1]
-                    .data
-                    .iter()
-                    .zip(&pair[0].data)
-                    .map(|(b, a)| b - a)
-                    .collect(),
-            })
-            .collect();
         octaves.push(Octave {
             index: o as i32 - i32::from(spec.upsample),
             gauss,
