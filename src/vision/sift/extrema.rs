@@ -107,7 +107,16 @@ pub(crate) fn find(octaves: &[Octave], spec: &ExtremaSpec) -> Vec<Extremum> {
                     let v = v[i];
                     flags[i] = u8::from(((v > pre) & (v >= hi)) | ((v < -pre) & (v <= lo)));
                 }
-                for (k, _) in flags.iter().enumerate().filter(|(_, &f)| f != 0) {
+                // Sixteen flags at a time (a packed OR): candidates are a few per cent.
+                let hits = flags
+                    .chunks(16)
+                    .enumerate()
+                    .filter(|(_, c)| c.iter().fold(0u8, |a, &f| a | f) != 0);
+                let hits = hits.flat_map(|(c, chunk)| {
+                    let at = chunk.iter().enumerate().filter(|(_, &f)| f != 0);
+                    at.map(move |(i, _)| 16 * c + i)
+                });
+                for k in hits {
                     let x = BORDER + k;
                     if !beats_neighbours(below, above, x, y, v[k]) {
                         continue;
