@@ -1,6 +1,7 @@
 //! SIFT at the thesis resolution: `detect_and_describe` on 320x240 views of real frames
 //! (KITTI 06 frame 0 and Middlebury Motorcycle left: centre crop to 4:3, area-resampled), in
-//! the default mode (first octave = input) and up-sampled (OpenCV's first octave), and
+//! the default mode (first octave = input), up-sampled (OpenCV's first octave) and
+//! up-sampled with `coarse_descriptors` (orientations and descriptors at half resolution), and
 //! `match_descriptors` between two consecutive KITTI frames.
 //!
 //! Budget: ≤ 15 ms per 320x240 image on one core; OpenCV's `SIFT_create()` on one thread
@@ -89,11 +90,19 @@ fn bench(c: &mut Criterion) {
         upsample: true,
         ..SiftParams::default()
     };
+    let coarse = SiftParams {
+        coarse_descriptors: true,
+        ..upsample.clone()
+    };
     for (name, img) in [
         (format!("{tag_k}kitti"), &kitti0),
         (format!("{tag_m}middlebury"), &moto),
     ] {
-        for (mode, params) in [("default", &default), ("upsample", &upsample)] {
+        for (mode, params) in [
+            ("default", &default),
+            ("upsample", &upsample),
+            ("upsample_coarse", &coarse),
+        ] {
             let n = detect_and_describe(img, params).len();
             println!("sift {name} 320x240 {mode}: {n} features");
             c.bench_function(&format!("sift_320x240_{name}_{mode}"), |b| {
