@@ -115,3 +115,51 @@ fn octaves_follow_opencv_and_each_starts_at_twice_the_blur() {
         oct[0].gauss[3].at(9, 9) - oct[0].gauss[2].at(9, 9)
     );
 }
+
+/// Rows then columns, each output sample summed directly over the reflected taps.
+fn naive_blur(src: &Plane, sigma: f32) -> Plane {
+    let k = gaussian_half_kernel(sigma);
+    let r = k.len() as isize - 1;
+    let (w, h) = (src.w, src.h);
+    let tap = |d: isize| k[d.unsigned_abs()];
+    let mut rows = Plane::zeros(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            rows.data[y * w + x] = (-r..=r)
+                .map(|d| tap(d) * src.at(reflect(x as isize + d, w), y))
+                .sum();
+        }
+    }
+    let mut out = Plane::zeros(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            out.data[y * w + x] = (-r..=r)
+                .map(|d| tap(d) * rows.at(x, reflect(y as isize + d, h)))
+                .sum();
+        }
+    }
+    out
+}
+
+#[test]
+fn ring_buffered_blur_and_its_dog_match_the_direct_sums_for_any_height() {
+    // σ = 2.45: r = 10, a ring of 21 lines; heights below, at and above it.
+    let sigma = 2.45f32;
+    let mut tmp = Vec::new();
+    for (w, h) in [(9, 1), (13, 4), (11, 21), (10, 22), (17, 60)] {
+        let mut src = Plane::zeros(w, h);
+        for (i, v) in src.data.iter_mut().enumerate() {
+            *v = ((i * 37 + 11) % 101) as f32 / 100.0;
+        }
+        let (mut out, mut dog) = (Plane::zeros(0, 0), Plane::zeros(0, 0));
+        blur_and_dog(&src, sigma, &mut out, &mut dog, &mut tmp);
+        let want = naive_blur(&src, sigma);
+        assert_eq!((out.w, out.h, dog.w, dog.h), (w, h, w, h));
+        for (i, (a, b)) in out.data.iter().zip(&want.data).enumerate() {
+            assert!((a - b).abs() < 1e-5, "{w}x{h} at {i}: {a} vs {b}");
+        }
+        for ((d, o), s) in dog.data.iter().zip(&out.data).zip(&src.data) {
+            assert_eq!(*d, o - s);
+        }
+    }
+}
