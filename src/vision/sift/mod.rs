@@ -16,7 +16,8 @@
 //! score are within 10 % of OpenCV's except on KITTI under down-scaling (scale 0.5: 0.86 and
 //! 0.83 of OpenCV's; 0.7: 0.91, 0.88) and blur σ = 2 (0.89), where the features below
 //! σ ≈ 1.8 px that OpenCV finds are missing. `upsample = true` is within 6 % of OpenCV
-//! everywhere, at OpenCV's speed (~24 ms).
+//! everywhere, near OpenCV's speed (23 ms against 25 ms); adding `coarse_descriptors = true`
+//! keeps that (worst row 0.94 / 0.95 of OpenCV) at 13 ms, about half of OpenCV's time.
 
 mod descriptor;
 mod extrema;
@@ -51,10 +52,13 @@ pub struct SiftParams {
     /// default, `true`); here `false`, features from σ ≈ 1.8 px, ~4× faster.
     pub upsample: bool,
     /// Orientations and descriptors from every second pixel of the keypoint's level,
-    /// `L'(x, y) = L(2x, 2y)` (the same blur in input pixels, at least σ₀/2 = 0.8 of its
-    /// pixels), at `(x/2, y/2, σ/2)`: a quarter of the samples and of the gradient maps;
-    /// detection is unchanged. With `upsample` this keeps OpenCV's quality at ~70 % of the
-    /// time (README "## SIFT"). `false` by default.
+    /// `L'(x, y) = L(2x, 2y)` (the same blur in input pixels; keypoint levels have
+    /// `σ₀·2^(l/s) ≥ 2.0` octave pixels, so ≥ 1.0 of the decimated ones), at
+    /// `(x/2, y/2, σ/2)`: a quarter of the samples and of the gradient maps, detection
+    /// unchanged. Trades descriptor sampling density for time: with `upsample`, 13.2 ms
+    /// instead of 23.3 (OpenCV 25.1) at 320 × 240, matching score within 0.04 of the full
+    /// descriptors' on every row of `tools/sift-compare` (README "## SIFT"). `false` by
+    /// default.
     pub coarse_descriptors: bool,
 }
 
