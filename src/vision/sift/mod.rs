@@ -16,7 +16,8 @@
 //! score are within 10 % of OpenCV's except on KITTI under down-scaling (scale 0.5: 0.86 and
 //! 0.83 of OpenCV's; 0.7: 0.91, 0.88) and blur σ = 2 (0.89), where the features below
 //! σ ≈ 1.8 px that OpenCV finds are missing. `upsample = true` is within 6 % of OpenCV
-//! everywhere, at OpenCV's speed (~24 ms).
+//! everywhere, near OpenCV's speed (23 ms against 25 ms); adding `coarse_descriptors = true`
+//! keeps that (worst row 0.94 / 0.95 of OpenCV) at 13 ms, about half of OpenCV's time.
 
 mod descriptor;
 mod extrema;
@@ -50,6 +51,15 @@ pub struct SiftParams {
     /// First octave from the input up-sampled ×2, features down to σ ≈ 0.9 px (OpenCV's
     /// default, `true`); here `false`, features from σ ≈ 1.8 px, ~4× faster.
     pub upsample: bool,
+    /// Orientations and descriptors from every second pixel of the keypoint's level,
+    /// `L'(x, y) = L(2x, 2y)` (the same blur in input pixels; keypoint levels have
+    /// `σ₀·2^(l/s) ≥ 2.0` octave pixels, so ≥ 1.0 of the decimated ones), at
+    /// `(x/2, y/2, σ/2)`: a quarter of the samples and of the gradient maps, detection
+    /// unchanged. Trades descriptor sampling density for time: with `upsample`, 13.2 ms
+    /// instead of 23.3 (OpenCV 25.1) at 320 × 240, matching score within 0.04 of the full
+    /// descriptors' on every row of `tools/sift-compare` (README "## SIFT"). `false` by
+    /// default.
+    pub coarse_descriptors: bool,
 }
 
 impl Default for SiftParams {
@@ -62,6 +72,7 @@ impl Default for SiftParams {
             edge_threshold: 10.0,
             max_features: None,
             upsample: false,
+            coarse_descriptors: false,
         }
     }
 }
@@ -111,19 +122,27 @@ pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeat
     // Gradient maps of the Gaussian levels that hold keypoints, built once each.
     let levels = s + 3;
     let mut grads: Vec<Option<GradientMap>> = vec![None; octaves.len() * levels];
+    // Per extremum: its gradient map, position and σ in that map's pixels, input px per pixel.
+    let half = params.coarse_descriptors;
+    let f = if half { 0.5 } else { 1.0 };
+    let mut at: Vec<(usize, f32, f32, f32, f32)> = Vec::with_capacity(extrema.len());
     let mut oriented: Vec<(usize, f32)> = Vec::with_capacity(extrema.len() * 5 / 4);
     let mut angles = Vec::with_capacity(4);
-    let mut keys = Vec::with_capacity(extrema.len());
     for (ei, e) in extrema.iter().enumerate() {
         let k = e.octave * levels + e.layer;
-        if grads[k].is_none() {
-            grads[k] = Some(orientation::gradient_map(&octaves[e.octave].gauss[e.layer]));
-        }
-        keys.push(k);
+        let oct = &octaves[e.octave];
+        let g = grads[k].get_or_insert_with(|| {
+            let level = &oct.gauss[e.layer];
+            if half {
+                orientation::gradient_map(&pyramid::downsample2(level))
+            } else {
+                orientation::gradient_map(level)
+            }
+        });
+        let a = (k, f * e.x, f * e.y, f * e.sigma_octave, oct.step() / f);
         angles.clear();
-        if let Some(g) = grads[k].as_ref() {
-            orientation::orientations(g, e.x, e.y, e.sigma_octave, &mut angles);
-        }
+        orientation::orientations(g, a.1, a.2, a.3, &mut angles);
+        at.push(a);
         oriented.extend(angles.iter().map(|&a| (ei, a)));
     }
     oriented.sort_by(|a, b| extrema[b.0].response.total_cmp(&extrema[a.0].response));
@@ -135,15 +154,15 @@ pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeat
         .iter()
         .filter_map(|&(ei, angle)| {
             let e = &extrema[ei];
-            let g = grads[keys[ei]].as_ref()?;
-            let step = octaves[e.octave].step();
+            let (k, x, y, sigma, step) = at[ei];
+            let g = grads[k].as_ref()?;
             Some(SiftFeature {
-                px: Vector2::new(f64::from(e.x * step), f64::from(e.y * step)),
-                scale_px: e.sigma_octave * step,
+                px: Vector2::new(f64::from(x * step), f64::from(y * step)),
+                scale_px: sigma * step,
                 orientation_rad: angle,
                 response: e.response,
                 octave: octaves[e.octave].index,
-                descriptor: descriptor::describe(g, e.x, e.y, e.sigma_octave, angle, &mut scratch),
+                descriptor: descriptor::describe(g, x, y, sigma, angle, &mut scratch),
             })
         })
         .collect()
