@@ -35,8 +35,10 @@ pub struct GpsConfig {
     /// The vision odometry's error grows with the distance driven: each node's odometry
     /// covariance gets `(f·d)²` in position and `(f_ψ·d)²` in heading (`d` the node's length)
     /// on top of the low level's own, which is over-confident (its NEES on the street runs, and
-    /// the ~3 % short scale of rendered drives that its covariance does not cover). Without it
-    /// the fused estimate trails the fixes by the scale error over the small Kalman gain.
+    /// the ~2 % short scale of rendered drives that its covariance does not cover). Without it
+    /// the fused estimate trails the fixes by the scale error over the small Kalman gain. On
+    /// `city-loop` (whole run, `navgate replay --gps on`): mean error 2.00 m with 0.05, 2.16 m
+    /// with 0.1, 2.18 m with 0.2; on its first 2000 frames 2.7 m without any floor, 1.1 m with 0.1.
     pub odometry_sigma_fraction: f64,
     pub odometry_yaw_sigma_rad_per_m: f64,
     /// A row counts as fused (NMEA `gps` kind) this long after the last fused fix, seconds;
@@ -66,7 +68,7 @@ impl Default for GpsConfig {
             heading_min_baseline_m: 5.0,
             heading: HeadingRule::FusedVector,
             align_min_m: 30.0,
-            odometry_sigma_fraction: 0.03,
+            odometry_sigma_fraction: 0.05,
             odometry_yaw_sigma_rad_per_m: 0.002,
             fused_within_s: 2.5,
         }
