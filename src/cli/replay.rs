@@ -39,6 +39,11 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let source = open_dataset(&args.dataset)?;
+    // The receiver's epochs, for the output's satellites and altitude (`--gps on`).
+    let receiver = match (gps_on, source.gps_log()) {
+        (true, Some(log)) => log.fixes.clone(),
+        _ => Vec::new(),
+    };
     let gps = if gps_on {
         let cfg = with_overrides(&GpsConfig::default(), &args.fusion, "--fusion")?;
         Some(super::replay_gps::gps_fusion(source.as_ref(), cfg)?)
@@ -213,6 +218,15 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     }
     let wall_s = started.elapsed().as_secs_f64();
     write_trajectory_csv(&out_dir.join("trajectory.csv"), &rows)?;
+    let output_cycles = match &gps {
+        Some((_, _, input)) => Some(super::replay_gps::write_output_nmea(
+            &out_dir.join("output.nmea"),
+            &rows,
+            input,
+            &receiver,
+        )?),
+        None => None,
+    };
     if args.timing {
         let p = out_dir.join("timing.csv");
         std::fs::write(&p, &timing).with_context(|| format!("cannot write {}", p.display()))?;
@@ -242,6 +256,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         "lost_frames": lost_frames,
         "high_level": graph_json,
         "gps": gps_json,
+        "output_nmea_cycles": output_cycles,
         "wall_s": wall_s,
         "out": out_dir.display().to_string(),
     });

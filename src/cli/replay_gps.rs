@@ -20,6 +20,9 @@ pub struct GpsInput {
     pub usable: usize,
     pub unusable: BTreeMap<String, usize>,
     pub nmea_bad_lines: u64,
+    /// UTC of dataset time 0 (the output's time base).
+    #[serde(skip)]
+    pub utc_start: chrono::NaiveDateTime,
 }
 
 /// The fusion for `source`'s GPS log, in the tangent plane it returns.
@@ -47,6 +50,7 @@ pub fn gps_fusion(
     let mut input = GpsInput {
         epochs: log.fixes.len(),
         nmea_bad_lines: log.stats.bad(),
+        utc_start: log.utc_start,
         ..GpsInput::default()
     };
     let mut fixes = Vec::with_capacity(log.fixes.len());
@@ -64,6 +68,30 @@ pub fn gps_fusion(
     }
     input.usable = fixes.len();
     Ok((GpsFusion::new(cfg, fixes), ltp, input))
+}
+
+/// `RUNDIR/output.nmea`: what the navigator receives (see [`crate::outputs::track_nmea`]),
+/// with the daemon's default output policy; returns the number of cycles.
+pub fn write_output_nmea(
+    path: &std::path::Path,
+    rows: &[TrajectoryRow],
+    input: &GpsInput,
+    receiver: &[crate::sensors::dataset::TimedFix],
+) -> anyhow::Result<usize> {
+    let gateway = crate::config::Config::default_config()?.gateway();
+    let cycles = crate::outputs::track_nmea::track_cycles(
+        rows,
+        receiver,
+        input.utc_start,
+        &gateway.emit,
+        f64::from(gateway.rate_hz),
+    );
+    let text: String = cycles
+        .iter()
+        .flat_map(|c| c.1.iter().map(String::as_str))
+        .collect();
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(cycles.len())
 }
 
 /// The row of a frame whose vehicle is at `world_from_vehicle` (the high level's world).

@@ -3,6 +3,7 @@
 //! Also how a navigator port path is opened: tty/pty raw at the baud, FIFO, or capture file.
 
 pub mod nmea_port;
+pub mod track_nmea;
 
 pub use nmea_port::{Cycle, NmeaOutput, OutputCounters, OutputTarget};
 
