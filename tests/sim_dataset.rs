@@ -242,6 +242,25 @@ fn gps_model_matches_the_real_phone_drive() {
         .collect();
     let real = ErrorStats::from_errors(&errors).expect("a long drive");
     println!("real phone (GSDC 2021 MTV-1, Pixel 4 chipset vs SPAN): {real:?}");
+    // Longest outage: the longest run of SPAN seconds without a valid phone fix, between the
+    // phone's first and last fix (the logs start and end at different times).
+    let (first, last) = (seconds[0], seconds[seconds.len() - 1]);
+    let mut truth_s: Vec<i64> = g
+        .keys()
+        .filter(|t| (first..=last).contains(*t))
+        .copied()
+        .collect();
+    truth_s.sort_unstable();
+    let (mut longest_s, mut run_s) = (0, 0);
+    for t in &truth_s {
+        run_s = if p.contains_key(t) { 0 } else { run_s + 1 };
+        longest_s = longest_s.max(run_s);
+    }
+    println!(
+        "real phone: {} of {} truth seconds with a fix, longest outage {longest_s} s",
+        seconds.len(),
+        truth_s.len()
+    );
     assert!(real.count > 1500);
 
     // The open-road scenario's receiver, driven for 20 laps (~1.5 h) so the statistics settle.
