@@ -356,14 +356,24 @@ fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
         .expect("runs");
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("slam.patch_size = 10"));
+    // GPS fusion needs the high level; a bad fusion parameter names its key.
     let gps = Command::new(env!("CARGO_BIN_EXE_navgate"))
         .arg("replay")
         .arg(&dir)
-        .args(["--gps", "on"])
+        .args(["--gps", "on", "--loops", "off"])
         .output()
         .expect("runs");
     assert!(!gps.status.success());
     assert!(String::from_utf8_lossy(&gps.stderr).contains("--gps on"));
+    let bad = Command::new(env!("CARGO_BIN_EXE_navgate"))
+        .arg("replay")
+        .arg(&dir)
+        .args(["--gps", "on", "--fusion", "uere_95_m=-2"])
+        .output()
+        .expect("runs");
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("gps.uere_95_m = -2"), "{err}");
 }
 
 /// The default (`--loops on`) on the 12 s drive (92 m, one turn): nodes every 10 m of sub-map, the turn's

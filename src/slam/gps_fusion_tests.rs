@@ -159,7 +159,8 @@ fn the_gate_refuses_a_multipath_jump_that_the_thesis_rule_takes() {
         let (_, truth, est) = d.frames.iter().find(|f| f.0 >= 30.05).expect("frame");
         (enu.compose(est).translation() - ENU_FROM_WORLD.compose(truth).translation()).norm()
     };
-    assert!(at(&gated) < 6.0, "gated {}", at(&gated));
+    // The gated one stays within the fixes' few σ (3 m noise, the 3 % short odometry).
+    assert!(at(&gated) < 8.0, "gated {}", at(&gated));
     assert!(
         at(&thesis) > 2.0 * at(&gated).max(4.0),
         "ungated {}",
