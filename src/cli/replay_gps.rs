@@ -103,16 +103,7 @@ pub fn fused_row(
     ltp: &LocalTangentPlane,
 ) -> TrajectoryRow {
     let Some(enu_from_world) = gps.enu_from_world() else {
-        return TrajectoryRow {
-            t_s,
-            lat_deg: f64::NAN,
-            lon_deg: f64::NAN,
-            east_m: f64::NAN,
-            north_m: f64::NAN,
-            sigma_e_m: f64::NAN,
-            sigma_n_m: f64::NAN,
-            source: Source::None,
-        };
+        return TrajectoryRow::empty(t_s);
     };
     let p = enu_from_world.compose(world_from_vehicle);
     let g = ltp.wgs84_from_enu(Enu::new(p.x, p.z, 0.0));

@@ -262,16 +262,7 @@ mod tests {
                 sigma_n_m: 1.5,
                 source: Source::Fused,
             },
-            TrajectoryRow {
-                t_s: 0.2,
-                lat_deg: f64::NAN,
-                lon_deg: f64::NAN,
-                east_m: f64::NAN,
-                north_m: f64::NAN,
-                sigma_e_m: f64::NAN,
-                sigma_n_m: f64::NAN,
-                source: Source::None,
-            },
+            TrajectoryRow::empty(0.2),
         ];
         let text = trajectory_csv(&rows);
         assert!(text.ends_with("0.2,,,,,,,none\n"), "{text}");

@@ -94,6 +94,20 @@ pub struct TrajectoryRow {
 }
 
 impl TrajectoryRow {
+    /// A row at `t_s` without any estimate (`source = none`, every value NaN).
+    pub fn empty(t_s: f64) -> Self {
+        Self {
+            t_s,
+            lat_deg: f64::NAN,
+            lon_deg: f64::NAN,
+            east_m: f64::NAN,
+            north_m: f64::NAN,
+            sigma_e_m: f64::NAN,
+            sigma_n_m: f64::NAN,
+            source: Source::None,
+        }
+    }
+
     /// Whether the row carries a horizontal position.
     pub fn has_position(&self) -> bool {
         self.east_m.is_finite() && self.north_m.is_finite()
@@ -168,16 +182,7 @@ pub fn trajectory_from_gps_log(log: &GpsLog, ltp: &LocalTangentPlane) -> Vec<Tra
                         source: Source::Gps,
                     }
                 }
-                _ => TrajectoryRow {
-                    t_s: tf.t_s,
-                    lat_deg: f64::NAN,
-                    lon_deg: f64::NAN,
-                    east_m: f64::NAN,
-                    north_m: f64::NAN,
-                    sigma_e_m: f64::NAN,
-                    sigma_n_m: f64::NAN,
-                    source: Source::None,
-                },
+                _ => TrajectoryRow::empty(tf.t_s),
             }
         })
         .collect()

@@ -205,12 +205,12 @@ impl Gateway {
             Some(f) => {
                 OutputFix::from_gps_fix(f, utc, passthrough_kind(f), fix_sigma(f, self.cfg.uere_m))
             }
-            None => none_fix(utc),
+            None => OutputFix::none(utc),
         };
         if out.kind == FixKind::None {
             out = OutputFix {
                 sats_used: out.sats_used,
-                ..none_fix(utc)
+                ..OutputFix::none(utc)
             };
         }
         let empty = Vec::new();
@@ -234,26 +234,6 @@ impl Gateway {
             fix: out,
             sentences,
         }
-    }
-}
-
-fn none_fix(utc: Option<chrono::NaiveDateTime>) -> OutputFix {
-    OutputFix {
-        utc,
-        kind: FixKind::None,
-        differential: false,
-        lat_deg: 0.0,
-        lon_deg: 0.0,
-        alt_msl_m: None,
-        geoid_sep_m: None,
-        sats_used: None,
-        hdop: None,
-        pdop: None,
-        vdop: None,
-        used_prns: Vec::new(),
-        speed_mps: None,
-        course_deg: None,
-        sigma: None,
     }
 }
 

@@ -102,6 +102,27 @@ pub struct OutputFix {
 }
 
 impl OutputFix {
+    /// A cycle without a position at `utc` (every optional field empty).
+    pub fn none(utc: Option<NaiveDateTime>) -> Self {
+        OutputFix {
+            utc,
+            kind: FixKind::None,
+            differential: false,
+            lat_deg: 0.0,
+            lon_deg: 0.0,
+            alt_msl_m: None,
+            geoid_sep_m: None,
+            sats_used: None,
+            hdop: None,
+            pdop: None,
+            vdop: None,
+            used_prns: Vec::new(),
+            speed_mps: None,
+            course_deg: None,
+            sigma: None,
+        }
+    }
+
     /// A received fix as output with `utc`, `kind` and `sigma`; lat/lon 0 when absent (ignored
     /// for [`FixKind::None`]).
     pub fn from_gps_fix(

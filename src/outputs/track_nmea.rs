@@ -97,21 +97,13 @@ fn output_fix(
         alt_m: None,
     });
     OutputFix {
-        utc: Some(utc),
         kind,
-        differential: false,
         lat_deg: if positioned { row.lat_deg } else { 0.0 },
         lon_deg: if positioned { row.lon_deg } else { 0.0 },
-        alt_msl_m: None,
-        geoid_sep_m: None,
-        sats_used: None,
-        hdop: None,
-        pdop: None,
-        vdop: None,
-        used_prns: Vec::new(),
         speed_mps,
         course_deg,
         sigma,
+        ..OutputFix::none(Some(utc))
     }
 }
 
