@@ -44,6 +44,10 @@ pub struct GpsFusionStats {
     pub aligned_at_s: Option<f64>,
 }
 
+/// Odometry σ of a node whose sub-map lost its track (metres, radians).
+pub const LOST_SIGMA_M: f64 = 10.0;
+pub const LOST_SIGMA_RAD: f64 = 0.5;
+
 /// After this many fixes in a row refused by the gate, the next one restarts the position: a
 /// gate that only ever compares with a wrong estimate would never let GPS back in.
 pub const MAX_REJECTED_IN_ROW: usize = 3;
@@ -65,6 +69,8 @@ pub struct GpsFusion {
     previous_world: Option<(f64, Vector2<f64>)>,
     velocity_world: Vector2<f64>,
     rejected_in_row: usize,
+    /// A frame since the last node was lost.
+    lost_since_node: bool,
     pub stats: GpsFusionStats,
 }
 
@@ -84,6 +90,7 @@ impl GpsFusion {
             previous_world: None,
             velocity_world: Vector2::zeros(),
             rejected_in_row: 0,
+            lost_since_node: false,
             stats: GpsFusionStats::default(),
         }
     }
@@ -138,9 +145,11 @@ impl GpsFusion {
             }
         }
         self.previous_world = Some((e.t_s, p));
+        self.lost_since_node |= e.lost;
         let Some(h) = &e.handover else {
             return;
         };
+        let lost = std::mem::take(&mut self.lost_since_node);
         let node = frame.node;
         let previous = front.world_from_node()[node - 1].to_vector();
         let odometry = planar_pose(&h.previous_from_new);
@@ -149,6 +158,12 @@ impl GpsFusion {
             self.cfg.odometry_sigma_fraction * d,
             self.cfg.odometry_yaw_sigma_rad_per_m * d,
         );
+        // A node whose sub-map lost its track is not odometry: its pose says little.
+        let (f, f_psi) = if lost {
+            (f.max(LOST_SIGMA_M), f_psi.max(LOST_SIGMA_RAD))
+        } else {
+            (f, f_psi)
+        };
         let floor = Matrix3::from_diagonal(&Vector3::new(f * f, f * f, f_psi * f_psi));
         // The graph's odometry edge gets the same floor, or MLR would trust the chain over the
         // anchors and pull the nodes back along it.
