@@ -56,21 +56,8 @@ pub fn output_fix(epoch: &GpsEpoch, ltp: &LocalTangentPlane, geoid_sep_m: f64) -
     match &epoch.fix {
         Some(f) => fix_output(f, utc, ltp, geoid_sep_m),
         None => OutputFix {
-            utc,
-            kind: FixKind::None,
-            differential: false,
-            lat_deg: 0.0,
-            lon_deg: 0.0,
-            alt_msl_m: None,
-            geoid_sep_m: None,
             sats_used: Some(0),
-            hdop: None,
-            pdop: None,
-            vdop: None,
-            used_prns: Vec::new(),
-            speed_mps: None,
-            course_deg: None,
-            sigma: None,
+            ..OutputFix::none(utc)
         },
     }
 }
