@@ -27,6 +27,10 @@ pub struct GpsConfig {
     /// Shortest distance between consecutive fused positions that gives a heading, metres
     /// (below it, e.g. at a standstill, the vector is GPS noise).
     pub heading_min_baseline_m: f64,
+    /// After this many fixes in a row refused by the gate, the next refused one restarts the
+    /// position from the fix: a gate that only ever compares with a wrong estimate would never
+    /// let GPS back in.
+    pub max_refused_in_row: usize,
     /// How a fix changes the heading.
     pub heading: HeadingRule,
     /// The vision frame is placed in the local tangent plane once the fixes seen span this
@@ -66,6 +70,7 @@ impl Default for GpsConfig {
             use_gst: true,
             gate_chi2: 13.82,
             heading_min_baseline_m: 5.0,
+            max_refused_in_row: 3,
             heading: HeadingRule::FusedVector,
             align_min_m: 30.0,
             odometry_sigma_fraction: 0.05,

@@ -37,8 +37,8 @@ pub struct GpsFusionStats {
     pub aligning: usize,
     /// Fixes overtaken by a later one before a frame could take them.
     pub superseded: usize,
-    /// Times a run of more than [`MAX_REJECTED_IN_ROW`] refused fixes restarted the position
-    /// from the fix.
+    /// Times a run of more than `max_refused_in_row` refused fixes restarted the position from
+    /// the fix.
     pub resets: usize,
     /// Dataset time the vision frame was placed in the tangent plane.
     pub aligned_at_s: Option<f64>,
@@ -47,10 +47,6 @@ pub struct GpsFusionStats {
 /// Odometry σ of a node whose sub-map lost its track (metres, radians).
 pub const LOST_SIGMA_M: f64 = 10.0;
 pub const LOST_SIGMA_RAD: f64 = 0.5;
-
-/// After this many fixes in a row refused by the gate, the next one restarts the position: a
-/// gate that only ever compares with a wrong estimate would never let GPS back in.
-pub const MAX_REJECTED_IN_ROW: usize = 3;
 
 /// The frame side's GPS state.
 #[derive(Debug, Clone)]
@@ -200,7 +196,7 @@ impl GpsFusion {
         let cov_z = r * fix.cov_m2 * r.transpose();
         let fused = self.kalman(&x_pred, &z, &cov_z).or_else(|| {
             self.rejected_in_row += 1;
-            (self.rejected_in_row > MAX_REJECTED_IN_ROW).then(|| {
+            (self.rejected_in_row > self.cfg.max_refused_in_row).then(|| {
                 // The fixes keep disagreeing: the vision estimate is what is wrong. Restart
                 // the position from the fix, keeping the heading and its uncertainty.
                 self.stats.resets += 1;
