@@ -4,7 +4,9 @@
 //!
 //! Frame of the trajectory with `--gps off`: the first camera's ground plane, `east = x`
 //! (right), `north = z` (forward), which with `up = −y` is right-handed; `lat`/`lon` are empty
-//! (no geodetic anchor). `navgate eval` SE(2)-aligns such a run to the ground truth.
+//! (no geodetic anchor). `navgate eval` SE(2)-aligns such a run to the ground truth. With
+//! `--gps on` the rows are in the tangent plane of the ground truth's origin (`replay_gps`),
+//! with `lat`/`lon`, and `output.nmea` holds what the navigator would have received.
 
 use super::replay_gps::fused_row;
 use super::ReplayArgs;
