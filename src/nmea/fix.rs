@@ -102,7 +102,7 @@ pub struct GpsFix {
 
 impl GpsFix {
     /// An epoch with nothing in it yet (no position, quality invalid).
-    pub(crate) fn empty(t: Timestamp) -> Self {
+    pub fn empty(t: Timestamp) -> Self {
         Self {
             t,
             time_of_day: None,
