@@ -15,7 +15,7 @@ use navgate::slam::gps_fusion::GpsFusion;
 use navgate::slam::graph::Pose2;
 use navgate::slam::handover::Handover;
 use navgate::slam::highlevel::HighLevel;
-use navgate::slam::{LocalEstimate, TaskTimes};
+use navgate::slam::LocalEstimate;
 use navgate::time::Timestamp;
 
 const DT_S: f64 = 0.1;
@@ -28,26 +28,10 @@ fn iso(p: &Pose2) -> Isometry3<f64> {
 }
 
 fn estimate(t_s: f64, local: &Pose2, handover: Option<Handover>) -> LocalEstimate {
-    LocalEstimate {
-        t_s,
-        frame: 0,
-        submap: 0,
-        start_from_submap: Isometry3::identity(),
-        start_pose_covariance_planar: Matrix3::zeros(),
-        handover,
-        submap_from_vehicle: iso(local),
-        pose_covariance_planar: Matrix3::identity() * 1e-4,
-        yaw_rad: local.theta,
-        speed_mps: 10.0,
-        landmarks: Vec::new(),
-        visible: 30,
-        measured: 15,
-        initialised: 0,
-        lost: false,
-        frame_problem: None,
-        times: TaskTimes::default(),
-        update: None,
-    }
+    let mut e = LocalEstimate::at_pose(t_s, iso(local), handover, Vec::new());
+    e.pose_covariance_planar = Matrix3::identity() * 1e-4;
+    e.speed_mps = 10.0;
+    e
 }
 
 fn handover(previous_from_new: &Pose2) -> Handover {

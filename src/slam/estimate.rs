@@ -82,11 +82,10 @@ pub enum FrameProblem {
     TimeNotAdvancing,
 }
 
-#[cfg(test)]
 impl LocalEstimate {
-    /// An estimate at `t_s` with the given pose and hand-over, nothing else (for tests of what
-    /// consumes estimates).
-    pub(crate) fn for_test(
+    /// An estimate at `t_s` with the given pose and hand-over, nothing else (for tests and
+    /// benchmarks of what consumes estimates).
+    pub fn at_pose(
         t_s: f64,
         submap_from_vehicle: Isometry3<f64>,
         handover: Option<super::handover::Handover>,

@@ -88,7 +88,7 @@ fn drive(seconds: f64, jump_s: f64, cfg: GpsConfig) -> Drive {
             local = Pose2::IDENTITY;
             h
         });
-        let e = LocalEstimate::for_test(t + 1e-9, iso(&local), handover, Vec::new());
+        let e = LocalEstimate::at_pose(t + 1e-9, iso(&local), handover, Vec::new());
         let mut frame = front.on_estimate(&e);
         fusion.on_estimate(&e, &mut front, &mut frame);
         anchors += frame

@@ -11,7 +11,7 @@ fn iso(p: &Pose2) -> Isometry3<f64> {
 }
 
 fn estimate(t_s: f64, submap_from_vehicle: &Pose2, handover: Option<Handover>) -> LocalEstimate {
-    LocalEstimate::for_test(t_s, iso(submap_from_vehicle), handover, Vec::new())
+    LocalEstimate::at_pose(t_s, iso(submap_from_vehicle), handover, Vec::new())
 }
 
 /// The one landmark each sub-map holds, in its frame.

@@ -95,7 +95,7 @@ mod tests {
     use nalgebra::{Isometry3, Vector2, Vector3};
 
     fn estimate(landmarks: Vec<LandmarkView>) -> LocalEstimate {
-        LocalEstimate::for_test(0.0, Isometry3::identity(), None, landmarks)
+        LocalEstimate::at_pose(0.0, Isometry3::identity(), None, landmarks)
     }
 
     fn view(id: u32, status: LandmarkStatus, px: (f64, f64)) -> LandmarkView {
