@@ -55,6 +55,7 @@ fn state() -> (GpsFusion, HighLevel, f64) {
                     en_m: Vector2::new(7.07 * t, 7.07 * t),
                     cov_m2: Matrix2::identity() * 4.0,
                     from_gst: true,
+                    velocity_en_mps: None,
                 },
             )
         })

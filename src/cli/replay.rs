@@ -134,13 +134,19 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
                 }
                 let row = match (&run.gps, &ltp) {
                     (Some(g), Some(ltp)) => {
-                        let sigma = g.vehicle_sigma_enu_m(&run.front.world_from_node()[f.node], e);
+                        let sigma = g.vehicle_sigma_enu_m(
+                            &run.front.world_from_node()[f.node],
+                            e,
+                            run.front.odometry_scale(),
+                        );
                         fused_row(e.t_s, &f.world_from_vehicle, sigma, g, ltp)
                     }
                     _ => world_row(e, &f.world_from_vehicle),
                 };
-                let local =
-                    Pose2::from_vector(&crate::slam::handover::planar_pose(&e.submap_from_vehicle));
+                let local = crate::slam::highlevel::scaled(
+                    Pose2::from_vector(&crate::slam::handover::planar_pose(&e.submap_from_vehicle)),
+                    run.front.odometry_scale(),
+                );
                 local_rows.push(LocalRow {
                     t_s: e.t_s,
                     node: f.node,

@@ -31,6 +31,19 @@ pub struct GpsConfig {
     /// position from the fix: a gate that only ever compares with a wrong estimate would never
     /// let GPS back in.
     pub max_refused_in_row: usize,
+    /// ... and only while the refused fixes' disagreement with the vision changes (a
+    /// multipath jump holds one offset for a few seconds, 2-8 s in the simulator's `canyon`);
+    /// after this many seconds of refusals the reset comes whatever they look like.
+    pub max_refused_s: f64,
+    /// 1σ of the receiver's velocity per axis, m/s, when its displacement since the last fused
+    /// fix checks the vision's at a refused fix.
+    pub doppler_sigma_mps: f64,
+    /// The receiver's error as a first-order Gauss-Markov bias with this time constant,
+    /// seconds, plus a white share `white_fraction` of the variance: what consecutive fixes
+    /// do not have in common. Defaults from the GSDC 2021 Pixel 4 drive against its SPAN truth
+    /// (autocorrelation 0.88 at 1 s, τ ≈ 90 s; see `sim::gps_model`).
+    pub bias_tau_s: f64,
+    pub white_fraction: f64,
     /// How a fix changes the heading.
     pub heading: HeadingRule,
     /// The vision frame is placed in the local tangent plane once the fixes seen span this
@@ -45,6 +58,14 @@ pub struct GpsConfig {
     /// with 0.1, 2.18 m with 0.2; on its first 2000 frames 2.7 m without any floor, 1.1 m with 0.1.
     pub odometry_sigma_fraction: f64,
     pub odometry_yaw_sigma_rad_per_m: f64,
+    /// [`HeadingRule::Window`] and `scale_from_gps`: the window's length, seconds, and the
+    /// vision path its fixes must span before it gives a heading, metres
+    /// ([`super::gps_window`]).
+    pub window_s: f64,
+    pub window_min_m: f64,
+    /// Scale the vision odometry by the window's fit once its fixes span `scale_min_m`.
+    pub scale_from_gps: bool,
+    pub scale_min_m: f64,
     /// A row counts as fused (NMEA `gps` kind) this long after the last fused fix, seconds;
     /// after that vision carries it alone (`estimated`).
     pub fused_within_s: f64,
@@ -61,6 +82,10 @@ pub enum HeadingRule {
     /// the heading through their cross-covariance (which the vision's coupling summation
     /// builds as the vehicle drives).
     Kalman,
+    /// Beyond the thesis: the heading of a similarity fit of the vision track to the fixes over
+    /// the last `window_s` ([`super::gps_window`]); the thesis's vector until the window
+    /// spans `window_min_m`.
+    Window,
 }
 
 impl Default for GpsConfig {
@@ -71,11 +96,19 @@ impl Default for GpsConfig {
             gate_chi2: 13.82,
             heading_min_baseline_m: 5.0,
             max_refused_in_row: 3,
+            max_refused_s: 10.0,
+            doppler_sigma_mps: 0.3,
+            bias_tau_s: 90.0,
+            white_fraction: 0.12,
             heading: HeadingRule::FusedVector,
             align_min_m: 30.0,
             odometry_sigma_fraction: 0.05,
             odometry_yaw_sigma_rad_per_m: 0.002,
             fused_within_s: 2.5,
+            window_s: 30.0,
+            window_min_m: 100.0,
+            scale_from_gps: false,
+            scale_min_m: 200.0,
         }
     }
 }
@@ -136,6 +169,18 @@ impl GpsConfig {
             );
         }
         for (key, v) in [
+            ("window_s", self.window_s),
+            ("max_refused_s", self.max_refused_s),
+            ("doppler_sigma_mps", self.doppler_sigma_mps),
+            ("bias_tau_s", self.bias_tau_s),
+            ("window_min_m", self.window_min_m),
+            ("scale_min_m", self.scale_min_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, v, "a positive number");
+            }
+        }
+        for (key, v) in [
             ("odometry_sigma_fraction", self.odometry_sigma_fraction),
             (
                 "odometry_yaw_sigma_rad_per_m",
@@ -145,6 +190,13 @@ impl GpsConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(key, v, "0 or a positive number");
             }
+        }
+        if !(self.white_fraction.is_finite() && (0.0..=1.0).contains(&self.white_fraction)) {
+            return bad(
+                "white_fraction",
+                self.white_fraction,
+                "a share between 0 and 1",
+            );
         }
         if !(self.fused_within_s.is_finite() && self.fused_within_s > 0.0) {
             return bad(
@@ -166,6 +218,9 @@ pub struct GpsMeasurement {
     pub cov_m2: Matrix2<f64>,
     /// Whether the covariance came from the receiver's GST (else from HDOP).
     pub from_gst: bool,
+    /// The receiver's velocity over ground (RMC speed and course, from the carrier's Doppler
+    /// shift on a real receiver, so untouched by the position's multipath), (east, north) m/s.
+    pub velocity_en_mps: Option<Vector2<f64>>,
 }
 
 /// `fix` in `ltp` with its covariance: GST `diag(σ_lon², σ_lat²)` when present and
@@ -186,6 +241,13 @@ pub fn measurement(
     };
     let enu = ltp.enu_from_wgs84(Wgs84::new(lat, lon, ltp.origin().h_m));
     let en_m = Vector2::new(enu.e_m, enu.n_m);
+    let velocity_en_mps = match (fix.speed_mps, fix.course_deg) {
+        (Some(v), Some(c)) if v.is_finite() && c.is_finite() && v >= 0.0 => {
+            let c = c.to_radians();
+            Some(Vector2::new(v * c.sin(), v * c.cos()))
+        }
+        _ => None,
+    };
     let positive = |v: f64| v.is_finite() && v > 0.0;
     if cfg.use_gst {
         if let Some(s) = fix.sigma.filter(|s| positive(s.lat_m) && positive(s.lon_m)) {
@@ -193,6 +255,7 @@ pub fn measurement(
                 en_m,
                 cov_m2: Matrix2::new(s.lon_m * s.lon_m, 0.0, 0.0, s.lat_m * s.lat_m),
                 from_gst: true,
+                velocity_en_mps,
             });
         }
     }
@@ -205,6 +268,7 @@ pub fn measurement(
         en_m,
         cov_m2: Matrix2::identity() * sigma_m * sigma_m,
         from_gst: false,
+        velocity_en_mps,
     })
 }
 

@@ -19,9 +19,10 @@
 //! to the fixes. Until then the fixes only align.
 
 use super::gps::{GpsConfig, GpsMeasurement, HeadingRule};
+use super::gps_window::TrackWindow;
 use super::graph::{wrap_angle, Pose2};
 use super::handover::{compound_planar, planar_pose};
-use super::highlevel::{GraphRequest, HighLevel, HighLevelFrame};
+use super::highlevel::{scaled, scaled_covariance, GraphRequest, HighLevel, HighLevelFrame};
 use super::lowlevel::LocalEstimate;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
 use std::f64::consts::FRAC_PI_2;
@@ -48,6 +49,19 @@ pub struct GpsFusionStats {
 pub const LOST_SIGMA_M: f64 = 10.0;
 pub const LOST_SIGMA_RAD: f64 = 0.5;
 
+/// Fixes refused in a row: the first one's time, innovation and covariance, and the count.
+#[derive(Debug, Clone, Copy)]
+struct RefusedRun {
+    t_s: f64,
+    nu: Vector2<f64>,
+    cov: Matrix2<f64>,
+    count: usize,
+}
+
+/// The odometry scale GPS may set (a fit outside says the window is wrong, not the vision).
+pub const MIN_SCALE: f64 = 0.8;
+pub const MAX_SCALE: f64 = 1.25;
+
 /// The frame side's GPS state.
 #[derive(Debug, Clone)]
 pub struct GpsFusion {
@@ -64,9 +78,18 @@ pub struct GpsFusion {
     last_fused_t_s: Option<f64>,
     previous_world: Option<(f64, Vector2<f64>)>,
     velocity_world: Vector2<f64>,
-    rejected_in_row: usize,
+    /// The run of fixes refused since the last fused one.
+    refused: Option<RefusedRun>,
+    /// The receivers' velocities integrated, world frame: (fix time, velocity, displacement).
+    doppler: Option<(f64, Vector2<f64>, Vector2<f64>)>,
+    /// The integrated displacement at the last fused node's frame time, while unbroken.
+    doppler_at_fused: Option<Vector2<f64>>,
+    /// The last fused fix (world frame, at its frame time) and its covariance.
+    last_fix: Option<(Vector2<f64>, Matrix2<f64>)>,
     /// A frame since the last node was lost.
     lost_since_node: bool,
+    /// The vision track against the fixes ([`HeadingRule::Window`], `scale_from_gps`).
+    window: TrackWindow,
     pub stats: GpsFusionStats,
 }
 
@@ -85,8 +108,12 @@ impl GpsFusion {
             last_fused_t_s: None,
             previous_world: None,
             velocity_world: Vector2::zeros(),
-            rejected_in_row: 0,
+            refused: None,
+            doppler: None,
+            doppler_at_fused: None,
+            last_fix: None,
             lost_since_node: false,
+            window: TrackWindow::new(),
             stats: GpsFusionStats::default(),
         }
     }
@@ -110,15 +137,24 @@ impl GpsFusion {
     /// 1σ (east, north) of the vehicle at `e` in the current node at `node_pose`: the node's
     /// covariance and the sub-map's compounded (eq. 5.1-5.3), rotated into the tangent plane;
     /// NaN before the alignment.
-    pub fn vehicle_sigma_enu_m(&self, node_pose: &Pose2, e: &LocalEstimate) -> (f64, f64) {
+    pub fn vehicle_sigma_enu_m(
+        &self,
+        node_pose: &Pose2,
+        e: &LocalEstimate,
+        odometry_scale: f64,
+    ) -> (f64, f64) {
         let Some(enu) = self.enu_from_world else {
             return (f64::NAN, f64::NAN);
         };
+        let local = scaled(
+            Pose2::from_vector(&planar_pose(&e.submap_from_vehicle)),
+            odometry_scale,
+        );
         let (_, p) = compound_planar(
             &node_pose.to_vector(),
             &self.node_cov,
-            &planar_pose(&e.submap_from_vehicle),
-            &e.pose_covariance_planar,
+            &local.to_vector(),
+            &scaled_covariance(&e.pose_covariance_planar, odometry_scale),
         );
         let r = enu.rotation();
         let p = r * p.fixed_view::<2, 2>(0, 0) * r.transpose();
@@ -148,7 +184,9 @@ impl GpsFusion {
         let lost = std::mem::take(&mut self.lost_since_node);
         let node = frame.node;
         let previous = front.world_from_node()[node - 1].to_vector();
-        let odometry = planar_pose(&h.previous_from_new);
+        let raw_odometry = Pose2::from_vector(&planar_pose(&h.previous_from_new));
+        let scale = front.odometry_scale();
+        let odometry = scaled(raw_odometry, scale).to_vector();
         let d = odometry.xy().norm();
         let (f, f_psi) = (
             self.cfg.odometry_sigma_fraction * d,
@@ -177,10 +215,15 @@ impl GpsFusion {
             &previous,
             &self.node_cov,
             &odometry,
-            &(h.pose_covariance_planar + floor),
+            &(scaled_covariance(&h.pose_covariance_planar, scale) + floor),
         );
         self.node_cov = predicted_cov;
+        if lost {
+            self.window.break_chain();
+        }
         let Some((t_fix, fix)) = self.take_due(e.t_s) else {
+            self.window
+                .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
             return;
         };
         let x_pred = front.world_from_node()[node].to_vector();
@@ -188,34 +231,67 @@ impl GpsFusion {
         let Some(enu_from_world) = self.enu_from_world else {
             let at_fix = x_pred.xy() - self.velocity_world * lag_s;
             self.align(at_fix, fix, e.t_s);
+            self.window
+                .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
             return;
         };
         let world_from_enu = enu_from_world.inverse();
         let r = world_from_enu.rotation();
         let z = r * fix.en_m + world_from_enu.translation() + self.velocity_world * lag_s;
         let cov_z = r * fix.cov_m2 * r.transpose();
-        let fused = self.kalman(&x_pred, &z, &cov_z).or_else(|| {
-            self.rejected_in_row += 1;
-            (self.rejected_in_row > self.cfg.max_refused_in_row).then(|| {
-                // The fixes keep disagreeing: the vision estimate is what is wrong. Restart
-                // the position from the fix, keeping the heading and its uncertainty.
+        let doppler_now = self.integrate_doppler(t_fix, fix.velocity_en_mps.map(|v| r * v), lag_s);
+        let fused = match self.kalman(&x_pred, &z, &cov_z) {
+            Some(f) => Some(f),
+            None if self.vision_is_wrong(e.t_s, &x_pred, &z, &cov_z, doppler_now) => {
+                // The vision estimate is what is wrong (module doc). Restart the position
+                // from the fix, keeping the heading and its uncertainty.
                 self.stats.resets += 1;
+                self.window.break_chain();
                 let mut cov = self.node_cov;
                 cov.fixed_view_mut::<2, 2>(0, 0).copy_from(&cov_z);
                 cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
                 cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
-                (Vector3::new(z.x, z.y, x_pred.z), cov)
-            })
-        });
+                Some((Vector3::new(z.x, z.y, x_pred.z), cov))
+            }
+            None => None,
+        };
         let Some((mut x, mut cov)) = fused else {
             self.stats.rejected += 1;
+            self.window
+                .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
             return;
         };
-        self.rejected_in_row = 0;
+        self.refused = None;
+        self.doppler_at_fused = doppler_now;
+        self.last_fix = Some((z, cov_z));
+        let fix_var = cov_z.trace() * 0.5;
+        self.window
+            .push(e.t_s, &raw_odometry, Some((z, fix_var)), self.cfg.window_s);
+        let fit = self
+            .window
+            .fit(self.cfg.window_min_m, self.cfg.odometry_yaw_sigma_rad_per_m);
         let consecutive = self
             .last_fused_t_s
             .is_some_and(|t| e.t_s - t <= self.cfg.fused_within_s);
-        if self.cfg.heading == HeadingRule::FusedVector && consecutive {
+        let window_heading = match fit {
+            Some(f) if self.cfg.heading == HeadingRule::Window => {
+                x.z = f.heading_rad;
+                cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
+                cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
+                cov[(2, 2)] = f.heading_var_rad2;
+                true
+            }
+            _ => false,
+        };
+        if let Some(f) = fit.filter(|f| self.cfg.scale_from_gps && f.path_m >= self.cfg.scale_min_m)
+        {
+            front.set_odometry_scale(f.scale.clamp(MIN_SCALE, MAX_SCALE));
+        }
+        let vector_rule = matches!(
+            self.cfg.heading,
+            HeadingRule::FusedVector | HeadingRule::Window
+        );
+        if vector_rule && !window_heading && consecutive {
             if let Some(prev) = self.last_fused {
                 let d = x.xy() - prev;
                 if d.norm() >= self.cfg.heading_min_baseline_m {
@@ -231,12 +307,108 @@ impl GpsFusion {
         x.z = wrap_angle(x.z);
         let pose = Pose2::from_vector(&x);
         frame.requests.push(front.anchor(node, pose, cov));
-        frame.world_from_vehicle =
-            pose.compose(&Pose2::from_vector(&planar_pose(&e.submap_from_vehicle)));
+        let local = Pose2::from_vector(&planar_pose(&e.submap_from_vehicle));
+        frame.world_from_vehicle = pose.compose(&scaled(local, front.odometry_scale()));
         self.node_cov = cov;
         self.last_fused = Some(x.xy());
         self.last_fused_t_s = Some(e.t_s);
         self.stats.fused += 1;
+    }
+
+    /// Adds the fix's velocity `v` (world frame) to the integrated displacement by the
+    /// trapezoid rule, `Σ (v_{k−1} + v_k)/2 · Δt`, and returns the displacement at the frame
+    /// time `lag_s` later; `None` (and the track restarts) without a velocity or after a gap.
+    fn integrate_doppler(
+        &mut self,
+        t_fix: f64,
+        v: Option<Vector2<f64>>,
+        lag_s: f64,
+    ) -> Option<Vector2<f64>> {
+        let Some(v) = v else {
+            self.doppler = None;
+            self.doppler_at_fused = None;
+            return None;
+        };
+        let d = match self.doppler {
+            Some((t0, v0, d0)) if t_fix - t0 <= self.cfg.fused_within_s => {
+                d0 + (v0 + v) * 0.5 * (t_fix - t0)
+            }
+            _ => {
+                self.doppler_at_fused = None;
+                Vector2::zeros()
+            }
+        };
+        self.doppler = Some((t_fix, v, d));
+        Some(d + v * lag_s)
+    }
+
+    /// Whether a refused fix at `z` means the vision prediction `x_pred` is wrong (reset)
+    /// rather than the fix (refuse it).
+    ///
+    /// With the receiver's velocity since the last fused node (displacement `m`): a multipath
+    /// jump moves the position, not the Doppler velocity. The vision is wrong when its
+    /// displacement disagrees with `m`, `Δᵀ(P + Q)⁻¹Δ > gate_chi2` (`P` the node's position
+    /// covariance, `Q = (σ_v·Δt)²I`), or when the fix's displacement from the last fused fix
+    /// agrees with it, `Δᵀ((R + R_last)·(w + (1 − w)(1 − e^{−Δt/τ})) + Q)⁻¹Δ ≤ gate_chi2` (the
+    /// receiver's error a bias with time constant `τ` plus a white share `w`) (the fused estimate took in a vision
+    /// error before the gate saw it); a fix that jumped while the vision kept to the velocity
+    /// is refused. Without a velocity: more than `max_refused_in_row` refused
+    /// and their disagreement changing, `Δνᵀ(R₁ + R_k + (f·v·Δt)²I)⁻¹Δν > gate_chi2` from the
+    /// run's first innovation (a multipath jump holds one offset for its few seconds). Either
+    /// way, refusals for `max_refused_s` reset.
+    fn vision_is_wrong(
+        &mut self,
+        t_s: f64,
+        x_pred: &Vector3<f64>,
+        z: &Vector2<f64>,
+        r: &Matrix2<f64>,
+        doppler_now: Option<Vector2<f64>>,
+    ) -> bool {
+        let nu = z - x_pred.xy();
+        let run = self.refused.get_or_insert(RefusedRun {
+            t_s,
+            nu,
+            cov: *r,
+            count: 0,
+        });
+        run.count += 1;
+        let dt = t_s - run.t_s;
+        let nis = |d: Vector2<f64>, c: Matrix2<f64>| {
+            c.try_inverse()
+                .map_or(f64::INFINITY, |c_inv| d.dot(&(c_inv * d)))
+        };
+        let wrong = match (
+            doppler_now,
+            self.doppler_at_fused,
+            self.last_fused,
+            self.last_fix,
+        ) {
+            (Some(now), Some(then), Some(fused), Some((z_last, r_last))) => {
+                let dt_fused = self.last_fused_t_s.map_or(0.0, |t| t_s - t);
+                let sv = self.cfg.doppler_sigma_mps * dt_fused;
+                let q = Matrix2::identity() * sv * sv;
+                let moved = now - then;
+                let p = self.node_cov.fixed_view::<2, 2>(0, 0).into_owned();
+                let vision_ok = nis((x_pred.xy() - fused) - moved, p + q) <= self.cfg.gate_chi2;
+                // Consecutive fixes share their bias: their difference has only the white part
+                // and the bias's change, `2σ_b²(1 − e^{−Δt/τ})`.
+                let w = self.cfg.white_fraction;
+                let common = (1.0 - w) * (1.0 - (-dt_fused / self.cfg.bias_tau_s).exp());
+                let r_diff = (r + r_last) * (w + common);
+                let fix_ok = nis((z - z_last) - moved, r_diff + q) <= self.cfg.gate_chi2;
+                fix_ok || !vision_ok
+            }
+            _ => {
+                let f = self.cfg.odometry_sigma_fraction * self.velocity_world.norm() * dt;
+                let c = run.cov + r + Matrix2::identity() * (f * f + 1e-6);
+                run.count > self.cfg.max_refused_in_row && nis(nu - run.nu, c) > self.cfg.gate_chi2
+            }
+        };
+        let reset = wrong || dt >= self.cfg.max_refused_s;
+        if reset {
+            self.refused = None;
+        }
+        reset
     }
 
     /// The latest fix at or before `t_s`; earlier ones not taken are superseded.

@@ -27,10 +27,33 @@ struct Drive {
     fusion: GpsFusion,
 }
 
+/// What goes wrong on a [`drive_in`].
+#[derive(Clone, Copy)]
+struct Faults {
+    /// Fixes 60 m off (multipath) from this time for this long, seconds.
+    gps_jump_s: (f64, f64),
+    gps_jump_m: f64,
+    /// The vision's odometry jumps this far sideways at this time (a silent tracking error).
+    vision_jump: Option<(f64, f64)>,
+    /// The fixes carry the true velocity (RMC speed and course).
+    doppler: bool,
+}
+
+/// [`drive_in`] with one multipath fix at `jump_s`, no velocities.
+fn drive(seconds: f64, jump_s: f64, cfg: GpsConfig) -> Drive {
+    let faults = Faults {
+        gps_jump_s: (jump_s, 0.5),
+        gps_jump_m: 60.0,
+        vision_jump: None,
+        doppler: false,
+    };
+    drive_in(seconds, faults, cfg)
+}
+
 /// 10 Hz frames over `seconds` at 10 m/s, turning left at 0.1 rad/s between 20 s and 35 s.
 /// The vision odometry is 3 % short (a biased low level); fixes at every whole second with
-/// σ = 3 m noise, one of them 60 m off (multipath) at `jump_s`. Each fix hands over.
-fn drive(seconds: f64, jump_s: f64, cfg: GpsConfig) -> Drive {
+/// σ = 3 m noise, and the `faults`. Each fix hands over.
+fn drive_in(seconds: f64, faults: Faults, cfg: GpsConfig) -> Drive {
     let dt = 0.1;
     let mut rng = SplitMix64::new(7, 3);
     let steps = (seconds / dt) as usize;
@@ -50,7 +73,13 @@ fn drive(seconds: f64, jump_s: f64, cfg: GpsConfig) -> Drive {
             if k % 10 == 0 && k > 0 {
                 let t = k as f64 * dt;
                 let enu = ENU_FROM_WORLD.compose(&truth).translation();
-                let jump = if (t - jump_s).abs() < 1e-9 { 60.0 } else { 0.0 };
+                let (j0, jd) = faults.gps_jump_s;
+                let jump = if t >= j0 - 1e-9 && t < j0 + jd {
+                    faults.gps_jump_m
+                } else {
+                    0.0
+                };
+                let forward = ENU_FROM_WORLD.compose(&truth).rotation() * Vector2::new(0.0, 10.0);
                 let noise = Vector2::new(rng.normal(), rng.normal()) * sigma;
                 out.push((
                     t,
@@ -58,6 +87,7 @@ fn drive(seconds: f64, jump_s: f64, cfg: GpsConfig) -> Drive {
                         en_m: enu + noise + Vector2::new(jump, 0.0),
                         cov_m2: Matrix2::identity() * sigma * sigma,
                         from_gst: false,
+                        velocity_en_mps: faults.doppler.then_some(forward),
                     },
                 ));
             }
@@ -75,6 +105,11 @@ fn drive(seconds: f64, jump_s: f64, cfg: GpsConfig) -> Drive {
         truth = truth.compose(&step);
         // The vision's step: 3 % short.
         local = local.compose(&Pose2::new(0.0, step.z * 0.97, step.theta));
+        if let Some((at, m)) = faults.vision_jump {
+            if (t - at).abs() < dt * 0.5 {
+                local = local.compose(&Pose2::new(m, 0.0, 0.0));
+            }
+        }
         let handover = fusion.fix_due(t + 1e-9).then(|| {
             let h = Handover {
                 submap: 0,
@@ -185,4 +220,119 @@ fn both_heading_rules_keep_the_course_through_the_turn() {
         assert!(dpsi.abs() < 0.15, "{heading:?}: heading off by {dpsi} rad");
         assert!(final_error_m(&d) < 6.0, "{heading:?}");
     }
+}
+
+/// Error of the fused estimate at the first frame at or after `t_s`, metres.
+fn error_at_m(d: &Drive, t_s: f64) -> f64 {
+    let enu = d.fusion.enu_from_world().expect("aligned");
+    let (_, truth, est) = d.frames.iter().find(|f| f.0 >= t_s).expect("frame");
+    (enu.compose(est).translation() - ENU_FROM_WORLD.compose(truth).translation()).norm()
+}
+
+/// The fixes here are independent (σ 3 m white), not a receiver's bias; with such fixes 10 m
+/// apart the thesis's two-fix heading is ±0.4 rad, so the window's heading carries the
+/// vision through the refusals.
+fn white_fixes() -> GpsConfig {
+    GpsConfig {
+        white_fraction: 1.0,
+        heading: HeadingRule::Window,
+        ..GpsConfig::default()
+    }
+}
+
+#[test]
+fn a_held_multipath_offset_is_refused_while_the_vision_keeps_to_the_doppler_velocity() {
+    let faults = Faults {
+        gps_jump_s: (40.0, 6.0),
+        gps_jump_m: 25.0,
+        vision_jump: None,
+        doppler: true,
+    };
+    let d = drive_in(60.0, faults, white_fixes());
+    let s = d.fusion.stats;
+    assert_eq!((s.rejected, s.resets), (6, 0), "{s:?}");
+    assert!(error_at_m(&d, 45.5) < 8.0, "{}", error_at_m(&d, 45.5));
+    // Without velocities the offset that holds is refused too (it does not change) ...
+    let no_doppler = drive_in(
+        60.0,
+        Faults {
+            doppler: false,
+            ..faults
+        },
+        white_fixes(),
+    );
+    assert_eq!(
+        no_doppler.fusion.stats.resets, 0,
+        "{:?}",
+        no_doppler.fusion.stats
+    );
+    // ... while the count rule alone would restart on the fourth refused fix.
+    let count_only = drive_in(
+        60.0,
+        Faults {
+            doppler: false,
+            ..faults
+        },
+        GpsConfig {
+            max_refused_s: 3.5,
+            ..white_fixes()
+        },
+    );
+    assert!(count_only.fusion.stats.resets >= 1);
+    let (held, restarted) = (error_at_m(&d, 45.5), error_at_m(&count_only, 45.5));
+    assert!(
+        restarted > 10.0 && restarted > 2.0 * held,
+        "{restarted} against {held}"
+    );
+}
+
+#[test]
+fn a_silent_vision_jump_resets_at_the_first_refused_fix_when_the_doppler_disagrees() {
+    let faults = Faults {
+        gps_jump_s: (f64::NAN, 0.0),
+        gps_jump_m: 0.0,
+        vision_jump: Some((40.45, 30.0)),
+        doppler: true,
+    };
+    let d = drive_in(60.0, faults, white_fixes());
+    let s = d.fusion.stats;
+    assert_eq!((s.rejected, s.resets), (0, 1), "{s:?}");
+    assert!(error_at_m(&d, 41.05) < 8.0, "{}", error_at_m(&d, 41.05));
+    // Without velocities a constant offset looks like multipath until `max_refused_s`.
+    let blind = drive_in(
+        60.0,
+        Faults {
+            doppler: false,
+            ..faults
+        },
+        white_fixes(),
+    );
+    assert!(blind.fusion.stats.rejected >= 5, "{:?}", blind.fusion.stats);
+    assert!(
+        error_at_m(&blind, 44.05) > 20.0,
+        "{}",
+        error_at_m(&blind, 44.05)
+    );
+    assert!(
+        error_at_m(&blind, 55.05) < 8.0,
+        "{}",
+        error_at_m(&blind, 55.05)
+    );
+}
+
+#[test]
+fn the_window_heading_keeps_the_course_through_the_turn() {
+    let d = drive(
+        60.0,
+        f64::NAN,
+        GpsConfig {
+            heading: HeadingRule::Window,
+            ..GpsConfig::default()
+        },
+    );
+    let enu = d.fusion.enu_from_world().expect("aligned");
+    let (_, truth, est) = d.frames.last().expect("frames");
+    let dpsi = wrap_angle(enu.compose(est).theta - ENU_FROM_WORLD.compose(truth).theta);
+    assert!(dpsi.abs() < 0.05, "heading off by {dpsi} rad");
+    assert!(final_error_m(&d) < 6.0);
 }

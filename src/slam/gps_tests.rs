@@ -123,6 +123,7 @@ fn gps(en: [f64; 2], sigma_m: f64) -> GpsMeasurement {
         en_m: Vector2::new(en[0], en[1]),
         cov_m2: Matrix2::identity() * sigma_m * sigma_m,
         from_gst: false,
+        velocity_en_mps: None,
     }
 }
 
@@ -202,7 +203,7 @@ proptest! {
     /// than either input (`P_f ≤ P_p`, `P_f ≤ P_gps` in the Loewner order).
     #[test]
     fn fusion_never_adds_uncertainty(p_p in spd(), r in spd(), dx in -50.0f64..50.0, dy in -50.0f64..50.0) {
-        let m = GpsMeasurement { en_m: Vector2::new(dx, dy), cov_m2: r, from_gst: true };
+        let m = GpsMeasurement { en_m: Vector2::new(dx, dy), cov_m2: r, from_gst: true, velocity_en_mps: None };
         let Fusion::Fused { cov_m2, .. } = fuse(&Vector2::zeros(), &p_p, &m, 0.0) else {
             panic!("no gate");
         };

@@ -48,6 +48,9 @@ pub struct HighLevel {
     landmarks_m: Vec<Vec<nalgebra::Vector3<f64>>>,
     /// Nodes placed by a GPS fix: a correction that does not cover them yet keeps them.
     anchored: Vec<bool>,
+    /// Metres of world per metre of vision odometry (1 until GPS measures it, see
+    /// [`super::gps_window`]).
+    odometry_scale: f64,
 }
 
 /// One frame's high-level result.
@@ -74,6 +77,7 @@ impl HighLevel {
             last_sift_m: 0.0,
             landmarks_m: vec![Vec::new()],
             anchored: vec![false],
+            odometry_scale: 1.0,
         }
     }
 
@@ -86,11 +90,22 @@ impl HighLevel {
         &self.world_from_node
     }
 
+    /// Scales the vision odometry of the nodes and sub-map poses from now on:
+    /// `t ← s·t`, `P ← J·P·Jᵀ`, `J = diag(s, s, 1)`.
+    pub fn set_odometry_scale(&mut self, scale: f64) {
+        self.odometry_scale = scale;
+    }
+
+    pub fn odometry_scale(&self) -> f64 {
+        self.odometry_scale
+    }
+
     /// Follows one low-level estimate (see the module doc).
     pub fn on_estimate(&mut self, e: &LocalEstimate) -> HighLevelFrame {
         let mut requests = Vec::new();
+        let s = self.odometry_scale;
         if let Some(h) = &e.handover {
-            let z = planar(&h.previous_from_new);
+            let z = scaled(planar(&h.previous_from_new), s);
             let prev = self.node();
             let world = self.world_from_node[prev].compose(&z);
             self.world_from_node.push(world);
@@ -103,7 +118,7 @@ impl HighLevel {
                 node,
                 odometry: Odometry {
                     previous_from_new: z,
-                    covariance: h.pose_covariance_planar,
+                    covariance: scaled_covariance(&h.pose_covariance_planar, s),
                 },
                 travelled_m: self.travelled_m,
             });
@@ -114,7 +129,7 @@ impl HighLevel {
         }
         let node = self.node();
         let world_from_vehicle =
-            self.world_from_node[node].compose(&planar(&e.submap_from_vehicle));
+            self.world_from_node[node].compose(&scaled(planar(&e.submap_from_vehicle), s));
         if let Some(last) = self.last_world {
             self.travelled_m += (world_from_vehicle.translation() - last.translation()).norm();
         }
@@ -196,6 +211,17 @@ impl HighLevel {
 
 fn planar(pose: &nalgebra::Isometry3<f64>) -> Pose2 {
     Pose2::from_vector(&planar_pose(pose))
+}
+
+/// `pose` with its translation times `s`.
+pub fn scaled(pose: Pose2, s: f64) -> Pose2 {
+    Pose2::new(pose.x * s, pose.z * s, pose.theta)
+}
+
+/// `J·P·Jᵀ` with `J = diag(s, s, 1)`.
+pub fn scaled_covariance(p: &nalgebra::Matrix3<f64>, s: f64) -> nalgebra::Matrix3<f64> {
+    let j = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(s, s, 1.0));
+    j * p * j
 }
 
 #[cfg(test)]

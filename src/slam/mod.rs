@@ -50,6 +50,7 @@ pub mod estimate;
 pub mod fingerprint;
 pub mod gps;
 pub mod gps_fusion;
+pub mod gps_window;
 pub mod graph;
 pub mod handover;
 pub mod highlevel;
