@@ -236,6 +236,10 @@ fn outages_are_found_and_their_error_grows_with_distance() {
     assert!(close(v.max_error_m.expect("samples"), 0.0, 1e-9));
     assert!(close(r.outage_error_max_m().expect("outages"), 6.0, 1e-9));
     assert!(close(r.outage_error_pct_max().expect("outages"), 5.0, 1e-9));
+    // At the 49 valid fix epochs only t = 31 s (the outage's end, 6 m off) has an error.
+    let (at_fixes, n) = r.at_fix_epochs.expect("a GPS log");
+    assert_eq!(n, 49);
+    assert!(close(at_fixes.mean, 6.0 / 49.0, 1e-9), "{at_fixes:?}");
 }
 
 #[test]
@@ -348,6 +352,9 @@ fn raw_gps_scores_as_a_run() {
     assert!(!r.aligned);
     // NMEA carries 1e-5 arc-minute (≈ 2 cm): the receiver's own positions score to that.
     assert!(r.errors.max < 0.02, "{:?}", r.errors);
+    let (at_fixes, n) = r.at_fix_epochs.expect("a GPS log");
+    assert_eq!(n, 49, "raw GPS is scored at exactly its fix epochs");
+    assert!(close(at_fixes.mean, r.errors.mean, 1e-12));
     assert_eq!(r.outages.len(), 1);
     assert_eq!((r.outages[0].t_start_s, r.outages[0].t_end_s), (19.0, 31.0));
     assert!(gt.len() == 600);

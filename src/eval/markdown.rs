@@ -37,6 +37,12 @@ impl EvalReport {
                 format!("{:.3} m", self.errors.median),
             ),
             ("max horizontal error", format!("{:.3} m", self.errors.max)),
+            (
+                "mean error at the receiver's fix epochs",
+                self.at_fix_epochs.map_or("n/a".to_string(), |(e, n)| {
+                    format!("{:.3} m ({n} epochs)", e.mean)
+                }),
+            ),
             ("ATE (RMSE)", format!("{:.3} m", self.errors.rms)),
             ("ATE unaligned", format!("{:.3} m", self.ate_unaligned_m)),
             (

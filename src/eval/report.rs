@@ -47,7 +47,14 @@ pub struct EvalReport {
     pub drift_pct: Option<f64>,
     pub outages: Vec<Outage>,
     pub timing: Option<TimingStats>,
+    /// The errors at the receiver's valid fix epochs only (the rows within
+    /// [`FIX_EPOCH_TOLERANCE_S`] of one): what raw GPS is scored on, so the two compare
+    /// like for like; `None` without a GPS log or such rows.
+    pub at_fix_epochs: Option<(ErrorStats, usize)>,
 }
+
+/// A row is at a fix epoch when this close to it, seconds (under half a 30 Hz frame).
+pub const FIX_EPOCH_TOLERANCE_S: f64 = 0.015;
 
 /// Figures of `rows` against `gt`; outages also from `gps_log`. `None` when no row with a
 /// position lies inside the ground truth's time span.
@@ -75,6 +82,29 @@ pub fn evaluate(
     }
     let outages = outage_errors(&merge_spans(spans), &matched, gt);
     let timing = timing.and_then(timing_stats);
+    let at_fix_epochs = gps_log.and_then(|log| {
+        let mut epochs: Vec<f64> = log
+            .fixes
+            .iter()
+            .filter(|f| f.fix.valid && f.fix.lat_deg.is_some())
+            .map(|f| f.t_s)
+            .collect();
+        epochs.sort_by(f64::total_cmp);
+        let near = |t: f64| {
+            let k = epochs.partition_point(|e| *e < t);
+            [k.checked_sub(1), Some(k)]
+                .into_iter()
+                .flatten()
+                .filter_map(|i| epochs.get(i))
+                .any(|e| (e - t).abs() <= FIX_EPOCH_TOLERANCE_S)
+        };
+        let errors: Vec<f64> = matched
+            .iter()
+            .filter(|m| near(m.t_s))
+            .map(Matched::error_m)
+            .collect();
+        error_stats(&errors).map(|s| (s, errors.len()))
+    });
     Some(EvalReport {
         drift_pct: drift_mean_pct(&drift),
         matched,
@@ -86,6 +116,7 @@ pub fn evaluate(
         drift,
         outages,
         timing,
+        at_fix_epochs,
     })
 }
 
@@ -136,6 +167,8 @@ impl EvalReport {
             "aligned": self.aligned,
             "align_theta_rad": self.alignment.theta_rad,
             "mean_error_m": self.errors.mean,
+            "mean_error_at_fixes_m": self.at_fix_epochs.map(|e| e.0.mean),
+            "fix_epochs": self.at_fix_epochs.map(|e| e.1),
             "median_error_m": self.errors.median,
             "max_error_m": self.errors.max,
             "ate_m": self.errors.rms,
