@@ -22,7 +22,9 @@ pub struct GpsConfig {
     /// conditions, which HDOP (geometry only) cannot.
     pub use_gst: bool,
     /// Reject a fix whose innovation `νᵀ(P_P + P_GPS)⁻¹ν` against the vision prediction exceeds
-    /// this χ²(2) value (13.82 = 99.9 %); 0 fuses every fix, as the thesis does.
+    /// this χ²(2) value (5.99 = 95 %); 0 fuses every fix, as the thesis does. With
+    /// `odometry_sigma_fraction = 0.1`, mean error (`city-loop` / `canyon` / `open-road`):
+    /// 1.37 / 3.11 / 1.19 m at 5.99, 1.37 / 4.66 / 1.11 m at 13.82.
     pub gate_chi2: f64,
     /// Shortest distance between consecutive fused positions that gives a heading, metres
     /// (below it, e.g. at a standstill, the vector is GPS noise).
@@ -38,6 +40,8 @@ pub struct GpsConfig {
     /// 1σ of the receiver's velocity per axis, m/s, when its displacement since the last fused
     /// fix checks the vision's at a refused fix.
     pub doppler_sigma_mps: f64,
+    /// Slowest speed whose course [`HeadingRule::Course`] takes, m/s.
+    pub course_min_speed_mps: f64,
     /// The receiver's error as a first-order Gauss-Markov bias with this time constant,
     /// seconds, plus a white share `white_fraction` of the variance: what consecutive fixes
     /// do not have in common. Defaults from the GSDC 2021 Pixel 4 drive against its SPAN truth
@@ -53,9 +57,10 @@ pub struct GpsConfig {
     /// covariance gets `(f·d)²` in position and `(f_ψ·d)²` in heading (`d` the node's length)
     /// on top of the low level's own, which is over-confident (its NEES on the street runs, and
     /// the ~2 % short scale of rendered drives that its covariance does not cover). Without it
-    /// the fused estimate trails the fixes by the scale error over the small Kalman gain. On
-    /// `city-loop` (whole run, `navgate replay --gps on`): mean error 2.00 m with 0.05, 2.16 m
-    /// with 0.1, 2.18 m with 0.2; on its first 2000 frames 2.7 m without any floor, 1.1 m with 0.1.
+    /// the fused estimate trails the fixes by the scale error over the small Kalman gain. Mean
+    /// error (`navgate replay --gps on`, χ² gate 13.82, `city-loop` / `canyon` / `open-road`):
+    /// 1.53 / 3.01 / 1.45 m with 0.05, 1.37 / 4.66 / 1.11 m with 0.1, 2.57 / 4.57 / 1.05 m
+    /// with 0.2; on `city-loop`'s first 2000 frames 2.7 m without any floor.
     pub odometry_sigma_fraction: f64,
     pub odometry_yaw_sigma_rad_per_m: f64,
     /// [`HeadingRule::Window`] and `scale_from_gps`: the window's length, seconds, and the
@@ -86,6 +91,10 @@ pub enum HeadingRule {
     /// the last `window_s` ([`super::gps_window`]); the thesis's vector until the window
     /// spans `window_min_m`.
     Window,
+    /// Beyond the thesis: the Kalman update of the pose by the receiver's course over ground
+    /// (Doppler; a car does not slip sideways), `σψ = doppler_sigma_mps / speed`, above
+    /// `course_min_speed_mps`; the thesis's vector otherwise.
+    Course,
 }
 
 impl Default for GpsConfig {
@@ -93,16 +102,17 @@ impl Default for GpsConfig {
         Self {
             uere_95_m: 7.22,
             use_gst: true,
-            gate_chi2: 13.82,
+            gate_chi2: 5.99,
             heading_min_baseline_m: 5.0,
             max_refused_in_row: 3,
             max_refused_s: 10.0,
             doppler_sigma_mps: 0.3,
+            course_min_speed_mps: 3.0,
             bias_tau_s: 90.0,
             white_fraction: 0.12,
             heading: HeadingRule::FusedVector,
             align_min_m: 30.0,
-            odometry_sigma_fraction: 0.05,
+            odometry_sigma_fraction: 0.1,
             odometry_yaw_sigma_rad_per_m: 0.002,
             fused_within_s: 2.5,
             window_s: 30.0,
@@ -172,6 +182,7 @@ impl GpsConfig {
             ("window_s", self.window_s),
             ("max_refused_s", self.max_refused_s),
             ("doppler_sigma_mps", self.doppler_sigma_mps),
+            ("course_min_speed_mps", self.course_min_speed_mps),
             ("bias_tau_s", self.bias_tau_s),
             ("window_min_m", self.window_min_m),
             ("scale_min_m", self.scale_min_m),

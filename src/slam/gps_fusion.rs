@@ -287,11 +287,23 @@ impl GpsFusion {
         {
             front.set_odometry_scale(f.scale.clamp(MIN_SCALE, MAX_SCALE));
         }
+        let course_heading = self.cfg.heading == HeadingRule::Course
+            && fix.velocity_en_mps.is_some_and(|v| {
+                let v = r * v;
+                let speed = v.norm();
+                if speed < self.cfg.course_min_speed_mps {
+                    return false;
+                }
+                let psi = v.y.atan2(v.x) - FRAC_PI_2;
+                let sigma = self.cfg.doppler_sigma_mps / speed;
+                heading_update(&mut x, &mut cov, psi, sigma * sigma);
+                true
+            });
         let vector_rule = matches!(
             self.cfg.heading,
-            HeadingRule::FusedVector | HeadingRule::Window
+            HeadingRule::FusedVector | HeadingRule::Window | HeadingRule::Course
         );
-        if vector_rule && !window_heading && consecutive {
+        if vector_rule && !window_heading && !course_heading && consecutive {
             if let Some(prev) = self.last_fused {
                 let d = x.xy() - prev;
                 if d.norm() >= self.cfg.heading_min_baseline_m {
@@ -481,6 +493,19 @@ impl GpsFusion {
         self.node_cov = cov;
         self.stats.aligned_at_s = Some(t_s);
     }
+}
+
+/// Kalman update of the planar pose by a heading measurement `ψ_m` of variance `r`:
+/// `h = [0 0 1]`, `S = P₂₂ + r`, `K = P·hᵀ/S`, `x ← x + K·wrap(ψ_m − ψ)`, `P ← P − K·S·Kᵀ`.
+fn heading_update(x: &mut Vector3<f64>, p: &mut Matrix3<f64>, psi_m: f64, r: f64) {
+    let s = p[(2, 2)] + r;
+    if !(s > 0.0) {
+        return;
+    }
+    let k = p.column(2) / s;
+    *x += k * wrap_angle(psi_m - x.z);
+    *p -= k * s * k.transpose();
+    *p = (*p + p.transpose()) * 0.5;
 }
 
 #[cfg(test)]

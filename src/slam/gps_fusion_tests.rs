@@ -27,6 +27,17 @@ struct Drive {
     fusion: GpsFusion,
 }
 
+/// The drives' fixes are white (σ 3 m, independent), unlike a receiver's: the tests pin counts
+/// of refusals, so they gate at 99.9 % (a 95 % gate refuses one good fix in twenty), with the
+/// 5 % odometry floor they were written for.
+fn base() -> GpsConfig {
+    GpsConfig {
+        gate_chi2: 13.82,
+        odometry_sigma_fraction: 0.05,
+        ..GpsConfig::default()
+    }
+}
+
 /// What goes wrong on a [`drive_in`].
 #[derive(Clone, Copy)]
 struct Faults {
@@ -151,7 +162,7 @@ fn final_error_m(d: &Drive) -> f64 {
 
 #[test]
 fn fixes_align_the_vision_frame_then_hold_a_biased_odometry_to_the_road() {
-    let d = drive(60.0, f64::NAN, GpsConfig::default());
+    let d = drive(60.0, f64::NAN, base());
     let enu = d.fusion.enu_from_world().expect("aligned");
     // Four fixes of σ 3 m over 30 m fix the frame's rotation to σ ≈ 0.1 rad; the fused
     // nodes' headings absorb the rest.
@@ -177,14 +188,14 @@ fn fixes_align_the_vision_frame_then_hold_a_biased_odometry_to_the_road() {
 
 #[test]
 fn the_gate_refuses_a_multipath_jump_that_the_thesis_rule_takes() {
-    let gated = drive(40.0, 30.0, GpsConfig::default());
+    let gated = drive(40.0, 30.0, base());
     assert_eq!(gated.fusion.stats.rejected, 1, "{:?}", gated.fusion.stats);
     let thesis = drive(
         40.0,
         30.0,
         GpsConfig {
             gate_chi2: 0.0,
-            ..GpsConfig::default()
+            ..base()
         },
     );
     assert_eq!(thesis.fusion.stats.rejected, 0);
@@ -206,14 +217,7 @@ fn the_gate_refuses_a_multipath_jump_that_the_thesis_rule_takes() {
 #[test]
 fn both_heading_rules_keep_the_course_through_the_turn() {
     for heading in [HeadingRule::FusedVector, HeadingRule::Kalman] {
-        let d = drive(
-            50.0,
-            f64::NAN,
-            GpsConfig {
-                heading,
-                ..GpsConfig::default()
-            },
-        );
+        let d = drive(50.0, f64::NAN, GpsConfig { heading, ..base() });
         let enu = d.fusion.enu_from_world().expect("aligned");
         let (_, truth, est) = d.frames.last().expect("frames");
         let dpsi = wrap_angle(enu.compose(est).theta - ENU_FROM_WORLD.compose(truth).theta);
@@ -236,7 +240,7 @@ fn white_fixes() -> GpsConfig {
     GpsConfig {
         white_fraction: 1.0,
         heading: HeadingRule::Window,
-        ..GpsConfig::default()
+        ..base()
     }
 }
 
@@ -327,7 +331,7 @@ fn the_window_heading_keeps_the_course_through_the_turn() {
         f64::NAN,
         GpsConfig {
             heading: HeadingRule::Window,
-            ..GpsConfig::default()
+            ..base()
         },
     );
     let enu = d.fusion.enu_from_world().expect("aligned");
@@ -335,4 +339,29 @@ fn the_window_heading_keeps_the_course_through_the_turn() {
     let dpsi = wrap_angle(enu.compose(est).theta - ENU_FROM_WORLD.compose(truth).theta);
     assert!(dpsi.abs() < 0.05, "heading off by {dpsi} rad");
     assert!(final_error_m(&d) < 6.0);
+}
+
+#[test]
+fn the_course_heading_takes_the_doppler_course_through_the_turn() {
+    let faults = Faults {
+        gps_jump_s: (f64::NAN, 0.0),
+        gps_jump_m: 0.0,
+        vision_jump: None,
+        doppler: true,
+    };
+    let heading_error = |heading| {
+        let d = drive_in(50.0, faults, GpsConfig { heading, ..base() });
+        let enu = d.fusion.enu_from_world().expect("aligned");
+        let (_, truth, est) = d.frames.last().expect("frames");
+        assert!(final_error_m(&d) < 6.0, "{heading:?}");
+        wrap_angle(enu.compose(est).theta - ENU_FROM_WORLD.compose(truth).theta).abs()
+    };
+    // The course is exact here (σ 0.3 m/s at 10 m/s: 0.03 rad assumed), the two-fix vector
+    // has ±0.4 rad of noise from the σ 3 m fixes 10 m apart.
+    let (course, vector) = (
+        heading_error(HeadingRule::Course),
+        heading_error(HeadingRule::FusedVector),
+    );
+    assert!(course < 0.02, "course rule off by {course} rad");
+    assert!(course < vector, "{course} against {vector}");
 }
