@@ -11,7 +11,9 @@
 //!   the Kalman update's ([`HeadingRule`]);
 //! - the fused pose replaces the node's world pose and goes to the graph as an anchor (an edge
 //!   from the fixed node 0), so the high level's MLR balances fixes, odometry and loops, and a
-//!   long outage's segment is corrected when the fixes return.
+//!   long outage's segment is corrected when the fixes return;
+//! - a fix the gate refuses restarts the position only when the vision is what is wrong
+//!   ([`refusal`]): a multipath jump is refused for as long as it lasts.
 //!
 //! Frames: the graph's `world` is the first camera's ground plane (`Pose2` `x`, `z`, `θ`);
 //! `enu_from_world` places it in the local tangent plane (`x` east, `z` north) once the fixes
@@ -26,6 +28,10 @@ use super::highlevel::{scaled, scaled_covariance, GraphRequest, HighLevel, HighL
 use super::lowlevel::LocalEstimate;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
 use std::f64::consts::FRAC_PI_2;
+
+#[path = "gps_refusal.rs"]
+mod refusal;
+use refusal::RefusedRun;
 
 /// Counters of one run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -48,15 +54,6 @@ pub struct GpsFusionStats {
 /// Odometry σ of a node whose sub-map lost its track (metres, radians).
 pub const LOST_SIGMA_M: f64 = 10.0;
 pub const LOST_SIGMA_RAD: f64 = 0.5;
-
-/// Fixes refused in a row: the first one's time, innovation and covariance, and the count.
-#[derive(Debug, Clone, Copy)]
-struct RefusedRun {
-    t_s: f64,
-    nu: Vector2<f64>,
-    cov: Matrix2<f64>,
-    count: usize,
-}
 
 /// The odometry scale GPS may set (a fit outside says the window is wrong, not the vision).
 pub const MIN_SCALE: f64 = 0.8;
@@ -327,102 +324,6 @@ impl GpsFusion {
         self.stats.fused += 1;
     }
 
-    /// Adds the fix's velocity `v` (world frame) to the integrated displacement by the
-    /// trapezoid rule, `Σ (v_{k−1} + v_k)/2 · Δt`, and returns the displacement at the frame
-    /// time `lag_s` later; `None` (and the track restarts) without a velocity or after a gap.
-    fn integrate_doppler(
-        &mut self,
-        t_fix: f64,
-        v: Option<Vector2<f64>>,
-        lag_s: f64,
-    ) -> Option<Vector2<f64>> {
-        let Some(v) = v else {
-            self.doppler = None;
-            self.doppler_at_fused = None;
-            return None;
-        };
-        let d = match self.doppler {
-            Some((t0, v0, d0)) if t_fix - t0 <= self.cfg.fused_within_s => {
-                d0 + (v0 + v) * 0.5 * (t_fix - t0)
-            }
-            _ => {
-                self.doppler_at_fused = None;
-                Vector2::zeros()
-            }
-        };
-        self.doppler = Some((t_fix, v, d));
-        Some(d + v * lag_s)
-    }
-
-    /// Whether a refused fix at `z` means the vision prediction `x_pred` is wrong (reset)
-    /// rather than the fix (refuse it).
-    ///
-    /// With the receiver's velocity since the last fused node (displacement `m`): a multipath
-    /// jump moves the position, not the Doppler velocity. The vision is wrong when its
-    /// displacement disagrees with `m`, `Δᵀ(P + Q)⁻¹Δ > gate_chi2` (`P` the node's position
-    /// covariance, `Q = (σ_v·Δt)²I`), or when the fix's displacement from the last fused fix
-    /// agrees with it, `Δᵀ((R + R_last)·(w + (1 − w)(1 − e^{−Δt/τ})) + Q)⁻¹Δ ≤ gate_chi2` (the
-    /// receiver's error a bias with time constant `τ` plus a white share `w`) (the fused estimate took in a vision
-    /// error before the gate saw it); a fix that jumped while the vision kept to the velocity
-    /// is refused. Without a velocity: more than `max_refused_in_row` refused
-    /// and their disagreement changing, `Δνᵀ(R₁ + R_k + (f·v·Δt)²I)⁻¹Δν > gate_chi2` from the
-    /// run's first innovation (a multipath jump holds one offset for its few seconds). Either
-    /// way, refusals for `max_refused_s` reset.
-    fn vision_is_wrong(
-        &mut self,
-        t_s: f64,
-        x_pred: &Vector3<f64>,
-        z: &Vector2<f64>,
-        r: &Matrix2<f64>,
-        doppler_now: Option<Vector2<f64>>,
-    ) -> bool {
-        let nu = z - x_pred.xy();
-        let run = self.refused.get_or_insert(RefusedRun {
-            t_s,
-            nu,
-            cov: *r,
-            count: 0,
-        });
-        run.count += 1;
-        let dt = t_s - run.t_s;
-        let nis = |d: Vector2<f64>, c: Matrix2<f64>| {
-            c.try_inverse()
-                .map_or(f64::INFINITY, |c_inv| d.dot(&(c_inv * d)))
-        };
-        let wrong = match (
-            doppler_now,
-            self.doppler_at_fused,
-            self.last_fused,
-            self.last_fix,
-        ) {
-            (Some(now), Some(then), Some(fused), Some((z_last, r_last))) => {
-                let dt_fused = self.last_fused_t_s.map_or(0.0, |t| t_s - t);
-                let sv = self.cfg.doppler_sigma_mps * dt_fused;
-                let q = Matrix2::identity() * sv * sv;
-                let moved = now - then;
-                let p = self.node_cov.fixed_view::<2, 2>(0, 0).into_owned();
-                let vision_ok = nis((x_pred.xy() - fused) - moved, p + q) <= self.cfg.gate_chi2;
-                // Consecutive fixes share their bias: their difference has only the white part
-                // and the bias's change, `2σ_b²(1 − e^{−Δt/τ})`.
-                let w = self.cfg.white_fraction;
-                let common = (1.0 - w) * (1.0 - (-dt_fused / self.cfg.bias_tau_s).exp());
-                let r_diff = (r + r_last) * (w + common);
-                let fix_ok = nis((z - z_last) - moved, r_diff + q) <= self.cfg.gate_chi2;
-                fix_ok || !vision_ok
-            }
-            _ => {
-                let f = self.cfg.odometry_sigma_fraction * self.velocity_world.norm() * dt;
-                let c = run.cov + r + Matrix2::identity() * (f * f + 1e-6);
-                run.count > self.cfg.max_refused_in_row && nis(nu - run.nu, c) > self.cfg.gate_chi2
-            }
-        };
-        let reset = wrong || dt >= self.cfg.max_refused_s;
-        if reset {
-            self.refused = None;
-        }
-        reset
-    }
-
     /// The latest fix at or before `t_s`; earlier ones not taken are superseded.
     fn take_due(&mut self, t_s: f64) -> Option<(f64, GpsMeasurement)> {
         let mut taken = None;
@@ -499,7 +400,7 @@ impl GpsFusion {
 /// `h = [0 0 1]`, `S = P₂₂ + r`, `K = P·hᵀ/S`, `x ← x + K·wrap(ψ_m − ψ)`, `P ← P − K·S·Kᵀ`.
 fn heading_update(x: &mut Vector3<f64>, p: &mut Matrix3<f64>, psi_m: f64, r: f64) {
     let s = p[(2, 2)] + r;
-    if !(s > 0.0) {
+    if s.is_nan() || s <= 0.0 {
         return;
     }
     let k = p.column(2) / s;
