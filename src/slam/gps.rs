@@ -48,6 +48,13 @@ pub struct GpsConfig {
     /// (autocorrelation 0.88 at 1 s, τ ≈ 90 s; see `sim::gps_model`).
     pub bias_tau_s: f64,
     pub white_fraction: f64,
+    /// Carry that bias in the fusion's state instead of treating fixes as independent
+    /// (`slam::gps_fusion::bias`).
+    pub bias_state: bool,
+    /// Run the low level's photometric track refinement (`track_refine`) only while no fix is
+    /// fused (outages, refused runs, before the alignment): its cost goes where the vision
+    /// carries the vehicle alone.
+    pub refine_without_fixes: bool,
     /// How a fix changes the heading.
     pub heading: HeadingRule,
     /// The vision frame is placed in the local tangent plane once the fixes seen span this
@@ -110,6 +117,8 @@ impl Default for GpsConfig {
             course_min_speed_mps: 3.0,
             bias_tau_s: 90.0,
             white_fraction: 0.12,
+            bias_state: false,
+            refine_without_fixes: false,
             heading: HeadingRule::FusedVector,
             align_min_m: 30.0,
             odometry_sigma_fraction: 0.1,

@@ -29,8 +29,11 @@ use super::lowlevel::LocalEstimate;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
 use std::f64::consts::FRAC_PI_2;
 
+#[path = "gps_bias.rs"]
+mod bias;
 #[path = "gps_refusal.rs"]
 mod refusal;
+use bias::Bias;
 use refusal::RefusedRun;
 
 /// Counters of one run.
@@ -81,6 +84,8 @@ pub struct GpsFusion {
     doppler: Option<(f64, Vector2<f64>, Vector2<f64>)>,
     /// The integrated displacement at the last fused node's frame time, while unbroken.
     doppler_at_fused: Option<Vector2<f64>>,
+    /// The receiver's bias in the state (`bias_state`), from the alignment on.
+    bias: Option<Bias>,
     /// The last fused fix (world frame, at its frame time) and its covariance.
     last_fix: Option<(Vector2<f64>, Matrix2<f64>)>,
     /// A frame since the last node was lost.
@@ -109,10 +114,15 @@ impl GpsFusion {
             doppler: None,
             doppler_at_fused: None,
             last_fix: None,
+            bias: None,
             lost_since_node: false,
             window: TrackWindow::new(),
             stats: GpsFusionStats::default(),
         }
+    }
+
+    pub fn config(&self) -> &GpsConfig {
+        &self.cfg
     }
 
     /// A fix at or before `t_s` waits: the frame at `t_s` should hand over.
@@ -215,6 +225,9 @@ impl GpsFusion {
             &(scaled_covariance(&h.pose_covariance_planar, scale) + floor),
         );
         self.node_cov = predicted_cov;
+        if let Some(b) = &mut self.bias {
+            b.through_step(&previous, &odometry);
+        }
         if lost {
             self.window.break_chain();
         }
@@ -237,13 +250,30 @@ impl GpsFusion {
         let z = r * fix.en_m + world_from_enu.translation() + self.velocity_world * lag_s;
         let cov_z = r * fix.cov_m2 * r.transpose();
         let doppler_now = self.integrate_doppler(t_fix, fix.velocity_en_mps.map(|v| r * v), lag_s);
-        let fused = match self.kalman(&x_pred, &z, &cov_z) {
+        let (w, tau) = (self.cfg.white_fraction, self.cfg.bias_tau_s);
+        if let Some(b) = &mut self.bias {
+            b.decay(e.t_s, tau, w, &cov_z);
+        }
+        let mut bias_after = self.bias;
+        let update = match self.bias {
+            Some(b) => b
+                .update(&x_pred, &self.node_cov, &z, &cov_z, w, self.cfg.gate_chi2)
+                .map(|(x, p, b)| {
+                    bias_after = Some(b);
+                    (x, p)
+                }),
+            None => self.kalman(&x_pred, &z, &cov_z),
+        };
+        let fused = match update {
             Some(f) => Some(f),
             None if self.vision_is_wrong(e.t_s, &x_pred, &z, &cov_z, doppler_now) => {
                 // The vision estimate is what is wrong (module doc). Restart the position
                 // from the fix, keeping the heading and its uncertainty.
                 self.stats.resets += 1;
                 self.window.break_chain();
+                if self.bias.is_some() {
+                    bias_after = Some(Bias::at_fix(&cov_z, w, e.t_s));
+                }
                 let mut cov = self.node_cov;
                 cov.fixed_view_mut::<2, 2>(0, 0).copy_from(&cov_z);
                 cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
@@ -258,6 +288,7 @@ impl GpsFusion {
                 .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
             return;
         };
+        let heading_before = x.z;
         self.refused = None;
         self.doppler_at_fused = doppler_now;
         self.last_fix = Some((z, cov_z));
@@ -313,6 +344,12 @@ impl GpsFusion {
                 }
             }
         }
+        if x.z != heading_before {
+            if let Some(b) = &mut bias_after {
+                b.forget_heading();
+            }
+        }
+        self.bias = bias_after;
         x.z = wrap_angle(x.z);
         let pose = Pose2::from_vector(&x);
         frame.requests.push(front.anchor(node, pose, cov));
@@ -391,6 +428,10 @@ impl GpsFusion {
         cov.fixed_view_mut::<2, 2>(0, 0)
             .copy_from(&(r * fix.cov_m2 * r.transpose()));
         cov[(2, 2)] = 2.0 * fix.cov_m2.trace() / (span * span);
+        self.bias = self.cfg.bias_state.then(|| {
+            let r_world = cov.fixed_view::<2, 2>(0, 0).into_owned();
+            Bias::at_fix(&r_world, self.cfg.white_fraction, t_s)
+        });
         self.node_cov = cov;
         self.stats.aligned_at_s = Some(t_s);
     }
