@@ -428,6 +428,7 @@ pub fn replay_dataset(
         })
         .map_err(|e| PipelineError::Thread("frames", e))?;
     let mut counts = ReplayCounts::default();
+    let always_refine = slam.config().track_refine;
     for frame in rx {
         match frame {
             Ok(f) => {
@@ -454,6 +455,9 @@ pub fn replay_dataset(
                         let took_ms = started.elapsed().as_secs_f64() * 1e3;
                         if (g.stats.fused, g.stats.rejected, g.stats.aligning) != before {
                             h.gps_fix_ms.push(took_ms);
+                        }
+                        if g.config().refine_without_fixes {
+                            slam.set_track_refine(always_refine || !g.fused_recently(t_s));
                         }
                     }
                     h.worker.send(&frame.requests, &f.left, &f.right);

@@ -127,6 +127,12 @@ impl LowLevel {
         &self.cfg
     }
 
+    /// Turns [`LowLevelConfig::track_refine`] on or off from the next frame (the pipeline
+    /// refines while no GPS fix is fused, see `GpsConfig::refine_without_fixes`).
+    pub fn set_track_refine(&mut self, on: bool) {
+        self.cfg.track_refine = on;
+    }
+
     pub fn rig(&self) -> &StereoRig {
         &self.rig
     }
