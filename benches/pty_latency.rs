@@ -88,6 +88,7 @@ fn main() {
             path: out_path,
             baud: 115200,
         },
+        heartbeat: Default::default(),
     };
     let stop = shutdown.clone();
     let runner = std::thread::spawn(move || pipeline::run(&cfg, io, stop, |_| {}));

@@ -77,6 +77,13 @@ pub struct RunSummary {
 pub struct PipelineIo {
     pub gps: PathBuf,
     pub output: OutputTarget,
+    /// Set to [`Timestamp::now`] (ns, at least 1) on every pass of the core loop: the health
+    /// loop's proof of life for the service watchdog.
+    pub heartbeat: Arc<std::sync::atomic::AtomicI64>,
+}
+
+fn beat(heartbeat: &std::sync::atomic::AtomicI64) {
+    heartbeat.store(Timestamp::now().0.max(1), Ordering::Relaxed);
 }
 
 /// Output target for a config path: "-" is stdout.
@@ -108,6 +115,8 @@ pub fn run(
     let date_hint = Some(chrono::Utc::now().date_naive());
     let mut core = GatewayCore::new(cfg.gateway(), date_hint);
 
+    let heartbeat = io.heartbeat.clone();
+    beat(&heartbeat);
     let is_file = std::fs::metadata(&io.gps)
         .map(|m| m.is_file())
         .unwrap_or(false);
@@ -124,6 +133,7 @@ pub fn run(
             cfg.gps.baud,
             3_000_000_000,
             |ev| {
+                beat(&heartbeat);
                 if let ReplayEvent::Cycle(c) = ev {
                     let c = *c;
                     output.send_wait(
@@ -153,6 +163,7 @@ pub fn run(
         .spawn(move || {
             let mut cycles = Vec::new();
             while !core_shutdown.load(Ordering::Relaxed) {
+                beat(&heartbeat);
                 let now = Timestamp::now();
                 let wait = core
                     .next_deadline()

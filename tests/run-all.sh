@@ -9,6 +9,7 @@ command -v gpsd >/dev/null 2>&1 || need_pkgs+=(gpsd)
 command -v gpspipe >/dev/null 2>&1 || need_pkgs+=(gpsd-clients)
 command -v socat >/dev/null 2>&1 || need_pkgs+=(socat)
 command -v shellcheck >/dev/null 2>&1 || need_pkgs+=(shellcheck)
+command -v systemd-analyze >/dev/null 2>&1 || need_pkgs+=(systemd)
 if [ ${#need_pkgs[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     echo "== installing ${need_pkgs[*]}"
@@ -41,7 +42,7 @@ fi
 
 echo "== tools: shellcheck, drift over seeds on a 20 s rendered drive"
 if command -v shellcheck >/dev/null 2>&1; then
-  shellcheck tools/*.sh tests/run-all.sh
+  shellcheck tools/*.sh tests/run-all.sh systemd/usb-gadget.sh
 else
   echo "SKIPPED: shellcheck not installed"
 fi

@@ -179,6 +179,7 @@ pub(super) fn demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
     let io = PipelineIo {
         gps: gps_path,
         output,
+        heartbeat: Default::default(),
     };
     let summary = pipeline::run(&cfg, io, shutdown.clone(), |ev| {
         if let PipelineEvent::Cycle(c) = ev {

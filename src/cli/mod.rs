@@ -8,6 +8,7 @@ mod posegraph;
 mod replay;
 mod replay_gps;
 mod run;
+mod sd_notify;
 mod sim;
 
 use clap::{Parser, Subcommand};
