@@ -3,11 +3,12 @@ use crate::rng::SplitMix64;
 use proptest::prelude::*;
 
 /// 1 s nodes at 14 m/s with a turn of `turn_rad` per node between nodes 10 and 20; the vision
-/// odometry is `vision_scale` times the true length. Returns (true world poses, odometry).
+/// odometry is `vision_scale` times the true length. Returns (true world poses, odometry into
+/// each, the identity into the first).
 fn drive(nodes: usize, turn_rad: f64, vision_scale: f64) -> (Vec<Pose2>, Vec<Pose2>) {
     let start = Pose2::new(30.0, -12.0, 0.4);
     let mut truth = vec![start];
-    let mut odometry = Vec::new();
+    let mut odometry = vec![Pose2::IDENTITY];
     for k in 1..nodes {
         let w = if (10..20).contains(&k) { turn_rad } else { 0.0 };
         let step = Pose2::new(0.0, 14.0, w);
@@ -24,12 +25,12 @@ fn window_of(
 ) -> TrackWindow {
     let mut w = TrackWindow::new();
     for (k, p) in truth.iter().enumerate() {
-        let o = if k == 0 {
-            Pose2::IDENTITY
-        } else {
-            odometry[k - 1]
-        };
-        w.push(k as f64, &o, Some((p.translation() + noise(k), 0.36)), 1e9);
+        w.push(
+            k as f64,
+            &odometry[k],
+            Some((p.translation() + noise(k), 0.36)),
+            1e9,
+        );
     }
     w
 }
@@ -102,18 +103,18 @@ fn forgets_old_nodes_and_broken_chains() {
     let run = |window_s: f64| {
         let mut w = TrackWindow::new();
         for (k, p) in truth.iter().enumerate() {
-            let o = if k == 0 {
-                Pose2::IDENTITY
-            } else {
-                odometry[k - 1]
-            };
             // Fixes 50 m off before the break: only the chain after it may count.
             let off = if k <= 24 {
                 Vector2::new(50.0 * k as f64, 0.0)
             } else {
                 Vector2::zeros()
             };
-            w.push(k as f64, &o, Some((p.translation() + off, 0.01)), window_s);
+            w.push(
+                k as f64,
+                &odometry[k],
+                Some((p.translation() + off, 0.01)),
+                window_s,
+            );
             if k == 24 {
                 w.break_chain();
             }
@@ -144,9 +145,8 @@ proptest! {
         let world_from_chain = Pose2::new(tx, tz, phi);
         let mut w = TrackWindow::new();
         for (k, c) in chain.iter().enumerate() {
-            let o = if k == 0 { Pose2::IDENTITY } else { odometry[k - 1] };
             let z = world_from_chain.translation() + rotation(phi) * c.translation() * s;
-            w.push(k as f64, &o, Some((z, 1.0)), 1e9);
+            w.push(k as f64, &odometry[k], Some((z, 1.0)), 1e9);
         }
         let fit = w.fit(1.0, 0.0).expect("present");
         prop_assert!((fit.scale - s).abs() < 1e-9);
