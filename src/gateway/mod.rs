@@ -8,6 +8,7 @@
 //! ([`OutputClock`]).
 
 mod core;
+pub mod degrade;
 mod replay;
 
 pub use self::core::{GatewayCore, EPOCH_IDLE_NS};
