@@ -45,17 +45,20 @@ impl GpsFusion {
     /// Whether a refused fix at `z` means the vision prediction `x_pred` is wrong (reset)
     /// rather than the fix (refuse it).
     ///
-    /// With the receiver's velocity since the last fused node (displacement `m`): a multipath
-    /// jump moves the position, not the Doppler velocity. The vision is wrong when its
-    /// displacement disagrees with `m`, `Δᵀ(P + Q)⁻¹Δ > gate_chi2` (`P` the node's position
-    /// covariance, `Q = (σ_v·Δt)²I`), or when the fix's displacement from the last fused fix
-    /// agrees with it, `Δᵀ((R + R_last)·(w + (1 − w)(1 − e^{−Δt/τ})) + Q)⁻¹Δ ≤ gate_chi2` (the
-    /// receiver's error a bias with time constant `τ` plus a white share `w`) (the fused estimate took in a vision
-    /// error before the gate saw it); a fix that jumped while the vision kept to the velocity
-    /// is refused. Without a velocity: more than `max_refused_in_row` refused
-    /// and their disagreement changing, `Δνᵀ(R₁ + R_k + (f·v·Δt)²I)⁻¹Δν > gate_chi2` from the
-    /// run's first innovation (a multipath jump holds one offset for its few seconds). Either
-    /// way, refusals for `max_refused_s` reset.
+    /// With the receiver's velocity since the last fused node (its displacement `m`; a
+    /// multipath jump moves the position, not the Doppler velocity), the vision is wrong when
+    /// - its displacement disagrees with `m`: `Δᵀ(P + Q)⁻¹Δ > gate_chi2`, `P` the node's
+    ///   position covariance, `Q = (σ_v·Δt)²I`; or
+    /// - the fix's displacement from the last fused fix agrees with `m`:
+    ///   `Δᵀ((R + R_last)·(w + (1 − w)(1 − e^{−Δt/τ})) + Q)⁻¹Δ ≤ gate_chi2`, the covariance of a
+    ///   difference of fixes that share a bias of time constant `τ` and have a white share `w`
+    ///   (the fused estimate took in a vision error before the gate saw it).
+    ///
+    /// A fix that jumped while the vision kept to the velocity is refused. Without a velocity:
+    /// more than `max_refused_in_row` refused and their disagreement changing,
+    /// `Δνᵀ(R₁ + R_k + (f·v·Δt)²I)⁻¹Δν > gate_chi2` from the run's first innovation (a multipath
+    /// jump holds one offset for its few seconds). Either way, refusals for `max_refused_s`
+    /// reset.
     pub(super) fn vision_is_wrong(
         &mut self,
         t_s: f64,
