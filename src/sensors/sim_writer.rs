@@ -15,32 +15,21 @@ mod contact;
 use crate::camera::{rig_to_toml, StereoRig};
 use crate::geo::{LocalTangentPlane, Wgs84};
 use crate::sensors::dataset::{write_gray_png, DatasetError, DatasetInfo};
-use crate::sim::city::City;
 use crate::sim::gps_model::nmea_out::{epoch_lines, receiver_emit_config};
 use crate::sim::gps_model::stats::ErrorStats;
 use crate::sim::gps_model::{simulate, GpsTrack};
-use crate::sim::lighting::Sun;
-use crate::sim::render::{metered_mean, next_exposure, RenderOptions, Renderer};
+use crate::sim::render::RenderOptions;
 use crate::sim::route::Route;
 use crate::sim::scenario::Scenario;
-use crate::sim::scene::Scene;
-use crate::sim::texture::{Photos, TextureLibrary};
-use crate::sim::traffic::Traffic;
+use crate::sim::texture::Photos;
 use crate::sim::truth::{truth_per_frame, CSV_HEADER};
+use crate::sim::world::SimWorld;
 use crate::vision::GrayImage;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
-/// Auto-exposure: target mean grey and the loop's rate.
-const EXPOSURE_TARGET: f32 = 110.0;
-const EXPOSURE_RATE: f32 = 0.6;
-/// Warm-up iterations of the exposure on frame 0 before the drive starts.
-const EXPOSURE_WARMUP: usize = 6;
-/// Facade and car texture variants in the library.
-const FACADE_STYLES: usize = 12;
-const CAR_TONES: usize = 6;
 /// Contact sheet: 4 × 3 thumbnails.
 const SHEET_FRAMES: usize = 12;
 
@@ -70,6 +59,8 @@ pub struct SimOptions {
     pub threads: usize,
     /// Print a progress line on stderr.
     pub progress: bool,
+    /// The dataset starts at this drive time (the receiver still runs from 0).
+    pub from_s: f64,
 }
 
 impl Default for SimOptions {
@@ -79,6 +70,7 @@ impl Default for SimOptions {
             render: RenderOptions::default(),
             threads: 2,
             progress: false,
+            from_s: 0.0,
         }
     }
 }
@@ -121,22 +113,24 @@ pub fn write_dataset(
     opts: &SimOptions,
 ) -> Result<SimSummary, SimWriteError> {
     let started = Instant::now();
-    let city = City::new(sc);
-    let route = Route::new(sc, &city.grid);
-    let traffic = Traffic::new(sc, &city);
-    let fps = sc.camera.fps;
+    let world = SimWorld::new(sc, rig, photos, opts.render);
+    let route = &world.route;
+    let fps = world.fps;
     let duration = opts
         .seconds
         .or(sc.scenario.duration_s)
         .unwrap_or(route.end_t_s);
-    let frames = (duration * fps + 1e-9).floor() as usize;
+    // Frames `first .. first + frames` of the drive; file k of the dataset is drive frame
+    // `first + k` (its time in times.txt is the drive's).
+    let first = (opts.from_s.max(0.0) * fps - 1e-9).ceil() as usize;
+    let frames = ((duration * fps + 1e-9).floor() as usize).saturating_sub(first);
     if frames == 0 {
         return Err(SimWriteError::NoFrames {
-            duration_s: duration,
+            duration_s: duration - opts.from_s,
             fps,
         });
     }
-    let last_t = (frames - 1) as f64 / fps;
+    let last_t = (first + frames - 1) as f64 / fps;
     let o = sc.origin;
     let origin = Wgs84::new(o.lat_deg, o.lon_deg, o.h_m);
     let ltp = LocalTangentPlane::new(origin)?;
@@ -144,8 +138,10 @@ pub fn write_dataset(
         std::fs::create_dir_all(&d).map_err(io_err(&d))?;
     }
     // Pure products first: truth, GPS, text files.
-    let truth = truth_per_frame(&route, &ltp, frames, fps);
-    let track = simulate(sc, &city, &route, last_t);
+    let truth = truth_per_frame(route, &ltp, first, frames, fps);
+    let mut track = simulate(sc, &world.city, route, last_t);
+    // The receiver ran from the start; the dataset holds its epochs from the first frame on.
+    track.epochs.retain(|e| e.t_s >= first as f64 / fps - 1e-9);
     write_gps(&out.join("gps.nmea"), &track, &ltp, o.geoid_sep_m)?;
     let mut csv = String::with_capacity(64 * (frames + 1));
     csv.push_str(CSV_HEADER);
@@ -160,10 +156,7 @@ pub fn write_dataset(
     write_text(&out.join("times.txt"), &times)?;
     write_text(&out.join("scenario.toml"), scenario_text)?;
     write_text(&out.join("rig.toml"), &rig_to_toml(rig))?;
-    let render_opts = RenderOptions {
-        dashboard_rows: (sc.camera.dashboard_fraction * f64::from(rig.left.height)).round() as u32,
-        ..opts.render
-    };
+    let render_opts = *world.render_options();
     let info = DatasetInfo {
         name: sc.scenario.name.clone(),
         frames,
@@ -175,27 +168,8 @@ pub fn write_dataset(
         dashboard_rows: render_opts.dashboard_rows,
     };
     write_text(&out.join("dataset.toml"), &info.to_toml())?;
-    // Scenes: one per lighting entry in use (same geometry), one renderer.
-    let lib = TextureLibrary::build(photos, FACADE_STYLES, CAR_TONES, sc.scenario.seed);
-    let laps_lit = (sc.route.laps as usize).min(sc.lighting.len()).max(1);
-    let suns: Vec<Sun> = (0..laps_lit)
-        .map(|k| Sun::new(&sc.lighting_for_lap(k), o.lat_deg, sc.scenario.utc_start))
-        .collect();
-    let scenes: Vec<Scene> = suns.iter().map(|s| city.scene(&lib, s)).collect();
-    let renderer = Renderer::new(&scenes[0], rig, render_opts);
-    let frame_ctx = FrameCtx {
-        route: &route,
-        city: &city,
-        traffic: &traffic,
-        lib: &lib,
-        suns: &suns,
-        scenes: &scenes,
-        renderer: &renderer,
-        fps,
-        seed: sc.scenario.seed,
-    };
-    let exposure0 = frame_ctx.warm_up_exposure();
-    let sheet_at = sheet_frames(&route, frames, fps);
+    let exposure0 = world.warm_up_exposure_at(first);
+    let sheet_at = sheet_frames(route, first, frames, fps);
     let threads = opts.threads.clamp(1, 16);
     let done = AtomicUsize::new(0);
     let failed = AtomicBool::new(false);
@@ -203,9 +177,15 @@ pub fn write_dataset(
     let results: Vec<Result<Vec<Sample>, SimWriteError>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
             .map(|w| {
-                let (ctx, done, failed, sheet_at) = (&frame_ctx, &done, &failed, &sheet_at);
+                let (world, done, failed, sheet_at) = (&world, &done, &failed, &sheet_at);
                 s.spawn(move || {
-                    ctx.render_chain(out, w, threads, frames, exposure0, sheet_at, done, failed)
+                    let chain = Chain {
+                        first,
+                        w,
+                        n: threads,
+                        frames,
+                    };
+                    render_chain(world, out, chain, exposure0, sheet_at, done, failed)
                 })
             })
             .collect();
@@ -246,8 +226,8 @@ pub fn write_dataset(
 
 /// Contact-sheet frames evenly spaced in distance travelled (a red-light stop would otherwise
 /// fill the sheet with one view), evenly in time when the vehicle never moves.
-fn sheet_frames(route: &Route, frames: usize, fps: f64) -> Vec<usize> {
-    let s_at = |k: usize| route.state(k as f64 / fps).s_m;
+fn sheet_frames(route: &Route, first: usize, frames: usize, fps: f64) -> Vec<usize> {
+    let s_at = |k: usize| route.state((first + k) as f64 / fps).s_m;
     let (s0, s1) = (s_at(0), s_at(frames - 1));
     let mut at: Vec<usize> = if s1 - s0 < 1.0 {
         (0..SHEET_FRAMES)
@@ -297,86 +277,49 @@ fn write_gps(
 /// A contact-sheet sample: frame index, left and right images.
 type Sample = (usize, GrayImage, GrayImage);
 
-/// Everything a render thread reads.
-struct FrameCtx<'a> {
-    route: &'a Route,
-    city: &'a City,
-    traffic: &'a Traffic,
-    lib: &'a TextureLibrary,
-    suns: &'a [Sun],
-    scenes: &'a [Scene],
-    renderer: &'a Renderer,
-    fps: f64,
-    seed: u64,
+/// Dataset frames `w, w + n, w + 2n, … < frames`, dataset frame k being drive frame `first + k`.
+#[derive(Debug, Clone, Copy)]
+struct Chain {
+    first: usize,
+    w: usize,
+    n: usize,
+    frames: usize,
 }
 
-impl FrameCtx<'_> {
-    /// The stereo pair of frame `k` at `exposure`.
-    fn render(&self, k: usize, exposure: f32) -> (GrayImage, GrayImage) {
-        let t = k as f64 / self.fps;
-        let lap = (self.route.state(t).lap as usize).min(self.scenes.len() - 1);
-        let dynamic = self
-            .traffic
-            .boxes_at(t, self.city, self.lib, &self.suns[lap]);
-        let pose = self.route.world_from_left_camera(t);
-        let noise_seed = self.seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        self.renderer
-            .render(&self.scenes[lap], &pose, &dynamic, exposure, noise_seed)
-    }
-
-    fn warm_up_exposure(&self) -> f32 {
-        let mut e = 1.0;
-        for _ in 0..EXPOSURE_WARMUP {
-            let (left, _) = self.render(0, e);
-            e = next_exposure(
-                e,
-                metered_mean(&left, self.renderer.options().dashboard_rows),
-                EXPOSURE_TARGET,
-                1.0,
-            );
+/// Renders and writes a [`Chain`]'s frames; returns the contact-sheet samples.
+fn render_chain(
+    world: &SimWorld,
+    out: &Path,
+    Chain {
+        first,
+        w,
+        n,
+        frames,
+    }: Chain,
+    exposure0: f32,
+    sheet_at: &[usize],
+    done: &AtomicUsize,
+    failed: &AtomicBool,
+) -> Result<Vec<Sample>, SimWriteError> {
+    let mut exposure = exposure0;
+    let mut samples = Vec::new();
+    for k in (w..frames).step_by(n) {
+        if failed.load(Ordering::Relaxed) {
+            break;
         }
-        e
-    }
-
-    /// Renders and writes frames `w, w + n, w + 2n, …`; returns the contact-sheet samples.
-    #[allow(clippy::too_many_arguments)]
-    fn render_chain(
-        &self,
-        out: &Path,
-        w: usize,
-        n: usize,
-        frames: usize,
-        exposure0: f32,
-        sheet_at: &[usize],
-        done: &AtomicUsize,
-        failed: &AtomicBool,
-    ) -> Result<Vec<Sample>, SimWriteError> {
-        let mut exposure = exposure0;
-        let mut samples = Vec::new();
-        let dash = self.renderer.options().dashboard_rows;
-        for k in (w..frames).step_by(n) {
-            if failed.load(Ordering::Relaxed) {
-                break;
-            }
-            let (left, right) = self.render(k, exposure);
-            exposure = next_exposure(
-                exposure,
-                metered_mean(&left, dash),
-                EXPOSURE_TARGET,
-                EXPOSURE_RATE,
-            );
-            let name = format!("{k:06}.png");
-            let written = write_gray_png(&out.join("left").join(&name), &left)
-                .and_then(|()| write_gray_png(&out.join("right").join(&name), &right));
-            if let Err(e) = written {
-                failed.store(true, Ordering::Relaxed);
-                return Err(e.into());
-            }
-            if sheet_at.contains(&k) {
-                samples.push((k, left, right));
-            }
-            done.fetch_add(1, Ordering::Relaxed);
+        let (left, right) = world.render(first + k, exposure);
+        exposure = world.next_exposure(exposure, &left);
+        let name = format!("{k:06}.png");
+        let written = write_gray_png(&out.join("left").join(&name), &left)
+            .and_then(|()| write_gray_png(&out.join("right").join(&name), &right));
+        if let Err(e) = written {
+            failed.store(true, Ordering::Relaxed);
+            return Err(e.into());
         }
-        Ok(samples)
+        if sheet_at.contains(&k) {
+            samples.push((k, left, right));
+        }
+        done.fetch_add(1, Ordering::Relaxed);
     }
+    Ok(samples)
 }

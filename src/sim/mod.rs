@@ -19,3 +19,4 @@ pub mod sky;
 pub mod texture;
 pub mod traffic;
 pub mod truth;
+pub mod world;

@@ -57,10 +57,11 @@ pub fn truth_at(route: &Route, ltp: &LocalTangentPlane, t_s: f64) -> TruthSample
 pub fn truth_per_frame(
     route: &Route,
     ltp: &LocalTangentPlane,
+    first: usize,
     frames: usize,
     fps: f64,
 ) -> Vec<TruthSample> {
-    (0..frames)
+    (first..first + frames)
         .map(|k| truth_at(route, ltp, k as f64 / fps))
         .collect()
 }
@@ -82,7 +83,7 @@ mod tests {
         let o = sc.origin;
         let ltp = LocalTangentPlane::new(Wgs84::new(o.lat_deg, o.lon_deg, o.h_m)).expect("origin");
         let fps = 30.0;
-        let rows = truth_per_frame(&route, &ltp, 3000, fps);
+        let rows = truth_per_frame(&route, &ltp, 0, 3000, fps);
         for w in rows.windows(2) {
             let (a, b) = (w[0], w[1]);
             let back = ltp.enu_from_wgs84(Wgs84::new(b.lat_deg, b.lon_deg, o.h_m + b.up_m));
