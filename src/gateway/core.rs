@@ -15,6 +15,8 @@ pub struct GatewayCore {
     fixes: Vec<GpsFix>,
     /// Called with each rejected line (for logging); `None` ignores them.
     pub last_bad: Option<BadSentence>,
+    /// Completed epochs kept for the SLAM (see [`GatewayCore::keep_fixes`]).
+    kept: Option<Vec<GpsFix>>,
 }
 
 /// An epoch in progress is closed after this much silence (receivers whose cycle end is not
@@ -29,7 +31,19 @@ impl GatewayCore {
             gateway: Gateway::new(cfg, date_hint),
             fixes: Vec::new(),
             last_bad: None,
+            kept: None,
         }
+    }
+
+    /// From now on every completed epoch is also kept for [`GatewayCore::take_kept_fixes`]
+    /// (the SLAM's GPS input).
+    pub fn keep_fixes(&mut self) {
+        self.kept.get_or_insert_with(Vec::new);
+    }
+
+    /// The epochs completed since the last call, in order.
+    pub fn take_kept_fixes(&mut self) -> Vec<GpsFix> {
+        self.kept.as_mut().map(std::mem::take).unwrap_or_default()
     }
 
     /// Receiver bytes read at `t`; every cycle they complete is appended to `out`.
@@ -76,6 +90,9 @@ impl GatewayCore {
 
     fn emit_fixes(&mut self, now: Timestamp, out: &mut Vec<OutputCycle>) {
         for f in self.fixes.drain(..) {
+            if let Some(k) = &mut self.kept {
+                k.push(f.clone());
+            }
             out.extend(self.gateway.on_fix(f, now));
         }
     }

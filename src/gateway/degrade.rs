@@ -9,7 +9,7 @@
 //! | lost | lost, longer | `none` | `none` (GGA 0 / RMC V) |
 //!
 //! A source is alive while its last sample is at most its timeout old (a camera frame, a
-//! usable fix). Every change of mode is returned as a [`Transition`] with its reason, for the
+//! usable fix); GPS is lost at once when the receiver's epoch says it has no fix. Every change of mode is returned as a [`Transition`] with its reason, for the
 //! log and the panel's snapshot.
 
 use crate::nmea::FixKind;
@@ -77,6 +77,9 @@ pub struct Degradation {
     mode: Mode,
     last_frame: Option<Timestamp>,
     last_fix: Option<Timestamp>,
+    /// The receiver's latest epoch said it has no fix: GPS is lost at once, not after
+    /// `gps_timeout_ms` (a tunnel entrance must not be reported as fused for 2.5 s).
+    receiver_no_fix: bool,
 }
 
 impl Degradation {
@@ -87,6 +90,7 @@ impl Degradation {
             mode: Mode::None,
             last_frame: None,
             last_fix: None,
+            receiver_no_fix: false,
         }
     }
 
@@ -102,6 +106,12 @@ impl Degradation {
     /// A usable GPS fix arrived at `t`.
     pub fn on_fix(&mut self, t: Timestamp) {
         self.last_fix = Some(self.last_fix.map_or(t, |l| l.max(t)));
+        self.receiver_no_fix = false;
+    }
+
+    /// A receiver epoch without a usable fix arrived (GPS lost from now on).
+    pub fn on_no_fix(&mut self) {
+        self.receiver_no_fix = true;
     }
 
     /// The mode at `now` (see the module table); the transition if it changed.
@@ -110,10 +120,17 @@ impl Degradation {
         let alive =
             |t: Option<Timestamp>, timeout_ms: i64| age_ms(t).is_some_and(|a| a <= timeout_ms);
         let camera = alive(self.last_frame, self.cfg.camera_timeout_ms);
-        let gps = alive(self.last_fix, self.cfg.gps_timeout_ms);
+        let gps = alive(self.last_fix, self.cfg.gps_timeout_ms) && !self.receiver_no_fix;
         let (mode, reason) = match (camera, gps) {
             (true, true) => (Mode::Fused, "camera and GPS alive"),
+            (true, false) if self.last_fix.is_none() => (
+                Mode::Vision,
+                "no GPS fix yet: vision alone (on the globe once fixes align it)",
+            ),
             (true, false) => (Mode::Vision, "GPS lost: vision carries the estimate"),
+            (false, true) if self.last_frame.is_none() => {
+                (Mode::Gps, "no camera frame yet: GPS passes through")
+            }
             (false, true) => (Mode::Gps, "camera lost: GPS passes through"),
             (false, false) => {
                 // Since the later of the two sources went quiet (each past its own timeout).

@@ -118,3 +118,17 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_receiver_epoch_without_a_fix_loses_gps_at_once() {
+    let mut d = Degradation::new(DegradeConfig::default());
+    drive(&mut d, 0, 2000, true, true);
+    assert_eq!(d.mode(), Mode::Fused);
+    d.on_frame(ms(2010));
+    d.on_no_fix();
+    let t = d.update(ms(2010)).expect("a transition");
+    assert_eq!((t.from, t.to), (Mode::Fused, Mode::Vision));
+    d.on_fix(ms(3000));
+    d.on_frame(ms(3000));
+    assert_eq!(d.update(ms(3000)).map(|t| t.to), Some(Mode::Fused));
+}

@@ -6,12 +6,22 @@
 //! (quality 0 / RMC V) so the navigator shows the outage. Nothing is extrapolated: position
 //! estimates during outages come from the SLAM levels. Output UTC always advances
 //! ([`OutputClock`]).
+//!
+//! With a camera ([`Gateway::enable_vision`]) the same schedule carries the SLAM's latest
+//! [`Estimate`] instead, chosen by the [`Degradation`] mode at each cycle: `fused`/`vision` →
+//! the estimate moved on to the cycle's time (`fused` kind while fixes are being fused, else
+//! `estimated`); `predicting` → the same with σ growing; `gps` → the receiver's fix passed
+//! through; `none` → no fix. Before the estimate is placed on the globe (the first fixes align
+//! it), the receiver's fix passes through.
 
 mod core;
 pub mod degrade;
+pub mod estimate;
 mod replay;
 
 pub use self::core::{GatewayCore, EPOCH_IDLE_NS};
+pub use degrade::{Degradation, DegradeConfig, Mode, Transition};
+pub use estimate::{estimate_fix, Estimate};
 pub use replay::{replay, ReplayEvent};
 
 use crate::nmea::{EmitConfig, FixKind, FixQuality, GpsFix, OutputFix, OutputSigma};
@@ -92,7 +102,26 @@ pub struct Gateway {
     last_fix_slot: Option<i64>,
     receiver_interval_ns: Option<i64>,
     date_hint: Option<NaiveDate>,
+    vision: Option<VisionSide>,
     pub stats: GatewayStats,
+}
+
+/// The SLAM side of the output: which sources are alive, and what they said last.
+#[derive(Debug)]
+struct VisionSide {
+    degrade: Degradation,
+    estimate: Option<Estimate>,
+    /// The receiver's latest valid epoch (satellites, DOPs, altitude for the cycles).
+    context: Option<GpsFix>,
+    transitions: Vec<Transition>,
+}
+
+impl VisionSide {
+    fn update(&mut self, t: Timestamp) {
+        if let Some(tr) = self.degrade.update(t) {
+            self.transitions.push(tr);
+        }
+    }
 }
 
 impl Gateway {
@@ -108,7 +137,50 @@ impl Gateway {
             last_fix_slot: None,
             receiver_interval_ns: None,
             date_hint,
+            vision: None,
             stats: GatewayStats::default(),
+        }
+    }
+
+    /// From now on the cycles carry the SLAM's estimate, as the mode allows (module doc).
+    pub fn enable_vision(&mut self, cfg: DegradeConfig) {
+        self.vision = Some(VisionSide {
+            degrade: Degradation::new(cfg),
+            estimate: None,
+            context: None,
+            transitions: Vec::new(),
+        });
+    }
+
+    /// The SLAM's frame captured at `t`, seen at `now`, with its estimate once it is on the
+    /// globe (ignored without [`Self::enable_vision`]).
+    pub fn on_frame(&mut self, t: Timestamp, estimate: Option<Estimate>, now: Timestamp) {
+        if let Some(v) = &mut self.vision {
+            v.degrade.on_frame(t);
+            if estimate.is_some() {
+                v.estimate = estimate;
+            }
+            v.update(now);
+        }
+    }
+
+    /// The current mode (`None` without a camera).
+    pub fn mode(&self) -> Option<Mode> {
+        self.vision.as_ref().map(|v| v.degrade.mode())
+    }
+
+    /// The mode changes since the last call, in order.
+    pub fn take_transitions(&mut self) -> Vec<Transition> {
+        self.vision
+            .as_mut()
+            .map(|v| std::mem::take(&mut v.transitions))
+            .unwrap_or_default()
+    }
+
+    /// Re-evaluates the mode at `t` (a source may have timed out).
+    pub fn update_mode(&mut self, t: Timestamp) {
+        if let Some(v) = &mut self.vision {
+            v.update(t);
         }
     }
 
@@ -170,6 +242,15 @@ impl Gateway {
         if too_soon && self.latest_unsent {
             self.stats.decimated += 1;
         }
+        if let Some(v) = &mut self.vision {
+            if passthrough_kind(&fix) == FixKind::Gps {
+                v.degrade.on_fix(fix.t);
+                v.context = Some(fix.clone());
+            } else {
+                v.degrade.on_no_fix();
+            }
+            v.update(now);
+        }
         self.latest = Some(fix);
         self.latest_unsent = true;
         if too_soon {
@@ -208,6 +289,35 @@ impl Gateway {
             }
             None => OutputFix::none(utc),
         };
+        if let Some(v) = &mut self.vision {
+            v.update(t);
+            let mode = v.degrade.mode();
+            let estimated = match (mode, &v.estimate) {
+                (Mode::Fused | Mode::Vision | Mode::Predicting, Some(e)) => {
+                    let kind = match mode {
+                        Mode::Fused if e.gps_fused => FixKind::Fused,
+                        _ => FixKind::Estimated,
+                    };
+                    let predicting = mode == Mode::Predicting;
+                    Some(estimate_fix(
+                        e,
+                        t,
+                        utc,
+                        kind,
+                        v.context.as_ref(),
+                        predicting,
+                    ))
+                }
+                _ => None,
+            };
+            match (mode, estimated) {
+                (_, Some(f)) => out = f,
+                // The receiver carries the output: the camera is lost, or the estimate is not
+                // on the globe yet.
+                (Mode::Gps | Mode::Fused, None) => {}
+                (Mode::Vision | Mode::Predicting | Mode::None, None) => out = OutputFix::none(utc),
+            }
+        }
         if out.kind == FixKind::None {
             out = OutputFix {
                 sats_used: out.sats_used,

@@ -121,6 +121,23 @@ impl GpsFusion {
         }
     }
 
+    /// A fix that arrived live, at dataset time `t_s`: queued in time order (a fix older than
+    /// one already taken is too late to fuse and is counted as superseded).
+    pub fn push_fix(&mut self, t_s: f64, m: GpsMeasurement) {
+        let taken_until = self.next.checked_sub(1).map(|k| self.fixes[k].0);
+        if taken_until.is_some_and(|t| t_s < t) {
+            self.stats.superseded += 1;
+            return;
+        }
+        let at = self.next + self.fixes[self.next..].partition_point(|(t, _)| *t <= t_s);
+        self.fixes.insert(at, (t_s, m));
+    }
+
+    /// Fixes queued and not yet taken by a frame.
+    pub fn pending_fixes(&self) -> usize {
+        self.fixes.len() - self.next
+    }
+
     pub fn config(&self) -> &GpsConfig {
         &self.cfg
     }

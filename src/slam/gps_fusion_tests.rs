@@ -365,3 +365,25 @@ fn the_course_heading_takes_the_doppler_course_through_the_turn() {
     assert!(course < 0.02, "course rule off by {course} rad");
     assert!(course < vector, "{course} against {vector}");
 }
+
+#[test]
+fn live_fixes_queue_in_time_order_and_a_late_one_is_superseded() {
+    let m = |e: f64| GpsMeasurement {
+        en_m: Vector2::new(e, 0.0),
+        cov_m2: Matrix2::identity(),
+        from_gst: false,
+        velocity_en_mps: None,
+    };
+    let mut g = GpsFusion::new(base(), Vec::new());
+    assert!(!g.fix_due(100.0));
+    g.push_fix(2.0, m(2.0));
+    g.push_fix(1.0, m(1.0));
+    assert_eq!(g.pending_fixes(), 2);
+    assert!(g.fix_due(1.0) && !g.fix_due(0.5));
+    // A frame at 1.5 s takes the 1 s fix; one older than it, arriving now, is too late.
+    assert_eq!(g.take_due(1.5).map(|(t, f)| (t, f.en_m.x)), Some((1.0, 1.0)));
+    g.push_fix(0.8, m(0.8));
+    assert_eq!(g.stats.superseded, 1);
+    assert_eq!(g.pending_fixes(), 1);
+    assert_eq!(g.take_due(5.0).map(|(t, _)| t), Some(2.0));
+}
