@@ -89,6 +89,8 @@ fn main() {
             baud: 115200,
         },
         heartbeat: Default::default(),
+        camera: None,
+        snapshot: Default::default(),
     };
     let stop = shutdown.clone();
     let runner = std::thread::spawn(move || pipeline::run(&cfg, io, stop, |_| {}));

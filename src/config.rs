@@ -57,19 +57,29 @@ pub struct GpsConfig {
     pub baud: u32,
     pub allow_missing_checksum: bool,
     pub uere_m: f64,
+    pub lost_after_ms: u32,
 }
 
-/// Where frames come from. Only `none` (pass-through) exists until the SLAM steps.
+/// Where frames come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CameraSource {
+    /// Pass-through gateway, GPS only.
     None,
+    /// A recorded dataset directory, played at its frame times.
+    Dataset,
+    /// A scenario rendered live by the simulator.
+    Sim,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraConfig {
     pub source: CameraSource,
+    pub path: String,
+    pub speed: f64,
+    pub lost_after_ms: u32,
+    pub predict_max_ms: u32,
 }
 
 /// Sentence names accepted in `output.sentences`.
@@ -258,6 +268,36 @@ impl Config {
                 "a device, pty, FIFO or file path".into(),
             );
         }
+        if self.camera.source != CameraSource::None && self.camera.path.is_empty() {
+            return invalid(
+                "camera.path",
+                "\"\"".into(),
+                "a dataset directory (source = \"dataset\") or a scenario name or file (source = \"sim\")".into(),
+            );
+        }
+        if !(self.camera.speed.is_finite() && self.camera.speed > 0.0 && self.camera.speed <= 100.0)
+        {
+            return invalid(
+                "camera.speed",
+                self.camera.speed.to_string(),
+                "a factor in (0, 100]".into(),
+            );
+        }
+        for (key, v) in [
+            ("camera.lost_after_ms", self.camera.lost_after_ms),
+            ("gps.lost_after_ms", self.gps.lost_after_ms),
+        ] {
+            if !(50..=60_000).contains(&v) {
+                return invalid(key, v.to_string(), "50 to 60000".into());
+            }
+        }
+        if self.camera.predict_max_ms > 60_000 {
+            return invalid(
+                "camera.predict_max_ms",
+                self.camera.predict_max_ms.to_string(),
+                "0 to 60000".into(),
+            );
+        }
         if self.output.path.is_empty() {
             return invalid(
                 "output.path",
@@ -266,6 +306,15 @@ impl Config {
             );
         }
         Ok(())
+    }
+
+    /// When a source counts as lost, and how long the filter alone may carry the output.
+    pub fn degrade(&self) -> crate::gateway::DegradeConfig {
+        crate::gateway::DegradeConfig {
+            camera_timeout_ms: i64::from(self.camera.lost_after_ms),
+            gps_timeout_ms: i64::from(self.gps.lost_after_ms),
+            predict_max_ms: i64::from(self.camera.predict_max_ms),
+        }
     }
 
     /// The output policy's section.

@@ -1,10 +1,26 @@
-//! The only place that wires the stages: GPS source thread → core loop thread → navigator port.
+//! The only place that wires the stages.
 //!
+//! `navgate run` / `navgate demo`:
 //! ```text
 //! sensors::gps_serial ──SourceEvent (bounded 64, blocking send: GPS data is never dropped)──▶
 //!   "navgate-core" thread: GatewayCore (decoder → epochs → output policy), ticks every ≤ 10 ms
 //!   ──Cycle (bounded 4, try_send: a stale cycle is dropped and counted)──▶ outputs::nmea_port
+//! with a camera (vision_stage):
+//!   "navgate-camera" ──CameraFrame (bounded 4, drop oldest)──▶ "navgate-slam" (LiveSlam, both
+//!   levels + GPS; MLR on "navgate-graph") ──FrameNews (watch)──▶ core; core ──GpsFix──▶ slam
 //! ```
+//! The core emits a cycle at once when a receiver epoch completes (a fix is never delayed by
+//! the SLAM) and on its own schedule between epochs; each cycle carries the SLAM's latest
+//! estimate moved on to the cycle's time, as the degradation mode allows
+//! ([`crate::gateway::Gateway`]). The snapshot ([`Snapshot`]) is refreshed at every cycle.
+//!
+//! Stages are OS threads joined by bounded crossbeam channels, stopped by shared flags and
+//! joined on shutdown (the role tokio-util's `CancellationToken` and `TaskTracker` would play):
+//! every stage is either blocking device I/O or CPU-bound estimation, so an async runtime would
+//! add a scheduler between them and buy nothing; a thread per stage also keeps the SLAM's frame
+//! time free of other stages' work. The panel's HTTP server, when it comes, is the natural
+//! place for an async runtime, fed from [`Snapshot`].
+//!
 //! `navgate replay` ([`replay_dataset`]): a frame-decoding thread feeds the SLAM on the calling
 //! thread through a bounded queue; with the high level, a `navgate-graph` worker
 //! ([`GraphWorker`]) takes the fingerprint nodes and SIFT fingerprints (bounded
@@ -12,18 +28,18 @@
 //! sends back MLR's corrected node poses, which the frame loop picks up without waiting.
 //!
 //! A regular file as GPS input is replayed on the 9600-baud fake clock of
-//! [`crate::gateway::replay`] (deterministic, as fast as the machine goes).
+//! [`crate::gateway::replay`] (deterministic, as fast as the machine goes; pass-through only).
 
 use crate::config::Config;
-use crate::gateway::{replay, GatewayCore, GatewayStats, OutputCycle, ReplayEvent};
+use crate::gateway::{
+    passthrough_kind, replay, GatewayCore, GatewayStats, Mode, OutputCycle, ReplayEvent, Transition,
+};
+use crate::nmea::FixKind;
 use crate::nmea::NmeaStats;
 use crate::outputs::nmea_port::{Cycle, NmeaOutput, OutputCounters, OutputTarget};
 use crate::sensors::dataset::FrameSource;
 use crate::sensors::gps_serial::{spawn_gps_reader, GpsInputSpec, SourceEvent};
-use crate::slam::gps_fusion::GpsFusion;
-use crate::slam::graph::Pose2;
-use crate::slam::highlevel::{GraphRequest, HighLevel, HighLevelFrame};
-use crate::slam::topo::{Odometry, SiftOutcome, Topo};
+use crate::slam::highlevel::HighLevelFrame;
 use crate::slam::{LocalEstimate, LowLevel};
 use crate::time::Timestamp;
 use crate::vision::GrayImage;
@@ -39,6 +55,16 @@ const MAX_WAIT: Duration = Duration::from_millis(10);
 /// In a file replay the core outpaces any port: wait this long for room before dropping.
 const REPLAY_SEND_TIMEOUT: Duration = Duration::from_secs(2);
 
+#[path = "pipeline/graph_worker.rs"]
+mod graph_worker;
+#[path = "pipeline/live_slam.rs"]
+mod live_slam;
+pub use graph_worker::{GraphWorker, HighLevelRun, GRAPH_QUEUE};
+#[path = "pipeline/vision_stage.rs"]
+mod vision_stage;
+pub use live_slam::{LiveSlam, LiveSlamStats};
+pub use vision_stage::{CameraInput, FrameNews, VisionStage, Watch};
+
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
     #[error("GPS input: {0}")]
@@ -47,6 +73,8 @@ pub enum PipelineError {
     Output(#[from] crate::outputs::OutputError),
     #[error("cannot start the {0} thread: {1}")]
     Thread(&'static str, std::io::Error),
+    #[error("GPS input {0} is a log file: with a camera the GPS must be live (a serial port, pty or FIFO); log files are replayed only in pass-through (camera.source = \"none\")")]
+    FileWithCamera(PathBuf),
     #[error("cannot read {path}: {source}")]
     Read {
         path: PathBuf,
@@ -71,6 +99,56 @@ pub struct RunSummary {
     pub sentences_written: u64,
     pub sentences_dropped: u64,
     pub output_reopens: u64,
+    /// With a camera: the SLAM's and the capture's counters, and every change of mode.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vision: Option<VisionSummary>,
+}
+
+/// The camera side's totals.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct VisionSummary {
+    pub slam: LiveSlamStats,
+    pub frames_captured: u64,
+    pub frames_dropped: u64,
+    pub bad_frames: u64,
+    /// Fixes the SLAM could not take (its queue was full).
+    pub fixes_lost: u64,
+    /// Times the output lost GPS (into `vision`, `predicting` or `none` from a mode with it).
+    pub outages: u64,
+    pub transitions: Vec<Transition>,
+}
+
+/// The daemon's state for the panel and the CLI's status line, refreshed at every cycle.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct Snapshot {
+    /// Which sources carry the output (`None` without a camera).
+    pub mode: Option<Mode>,
+    pub last_cycle: Option<SnapshotFix>,
+    /// Seconds since the last usable fix, while GPS is lost.
+    pub outage_s: Option<f64>,
+    pub landmarks: usize,
+    pub frame_ms: f64,
+    pub frames: u64,
+    pub frames_dropped: u64,
+    pub bad_sentences: u64,
+    pub sentences_dropped: u64,
+    pub loops_closed: usize,
+    pub outages: u64,
+    /// The latest mode changes (at most [`SNAPSHOT_TRANSITIONS`]).
+    pub transitions: Vec<Transition>,
+}
+
+/// Mode changes kept in the snapshot.
+pub const SNAPSHOT_TRANSITIONS: usize = 32;
+
+/// The last output cycle, in brief.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SnapshotFix {
+    pub kind: String,
+    pub lat_deg: f64,
+    pub lon_deg: f64,
+    /// `sqrt(σ_lat² + σ_lon²)`, metres.
+    pub sigma_m: Option<f64>,
 }
 
 /// Where the pipeline reads and writes.
@@ -80,6 +158,10 @@ pub struct PipelineIo {
     /// Set to [`Timestamp::now`] (ns, at least 1) on every pass of the core loop: the health
     /// loop's proof of life for the service watchdog.
     pub heartbeat: Arc<std::sync::atomic::AtomicI64>,
+    /// Frames for the SLAM; `None`: pass-through gateway.
+    pub camera: Option<CameraInput>,
+    /// Refreshed at every cycle.
+    pub snapshot: Arc<Watch<Snapshot>>,
 }
 
 fn beat(heartbeat: &std::sync::atomic::AtomicI64) {
@@ -98,11 +180,105 @@ pub fn output_target(path: &str, baud: u32) -> OutputTarget {
     }
 }
 
+/// The core thread's state besides the gateway: the camera side and the snapshot.
+struct CoreSide {
+    vision: Option<VisionStage>,
+    snapshot: Snapshot,
+    publish: Arc<Watch<Snapshot>>,
+    transitions: Vec<Transition>,
+    outages: u64,
+    last_usable_fix: Option<Timestamp>,
+    counters: Arc<OutputCounters>,
+}
+
+impl CoreSide {
+    /// Before the bytes: the SLAM's latest frame to the gateway.
+    fn take_news(&mut self, core: &mut GatewayCore, now: Timestamp) {
+        if let Some(n) = self.vision.as_ref().and_then(|v| v.news.take()) {
+            if let Some(e) = &n.estimate {
+                self.snapshot.landmarks = e.landmarks;
+                self.snapshot.frame_ms = e.frame_ms;
+            }
+            core.gateway.on_frame(n.t, n.estimate, now);
+        }
+    }
+
+    /// After the bytes: fixes to the SLAM, mode changes logged.
+    fn after_bytes(&mut self, core: &mut GatewayCore) {
+        let Some(v) = &mut self.vision else {
+            return;
+        };
+        for f in core.take_kept_fixes() {
+            if passthrough_kind(&f) == FixKind::Gps {
+                self.last_usable_fix = Some(f.t);
+            }
+            v.send_fix(f);
+        }
+        for t in core.gateway.take_transitions() {
+            let had_gps = matches!(t.from, Mode::Fused | Mode::Gps);
+            if had_gps && matches!(t.to, Mode::Vision | Mode::Predicting | Mode::None) {
+                self.outages += 1;
+            }
+            tracing::warn!(from = ?t.from, to = ?t.to, reason = t.reason, "output mode");
+            self.snapshot.transitions.push(t);
+            if self.snapshot.transitions.len() > SNAPSHOT_TRANSITIONS {
+                self.snapshot.transitions.remove(0);
+            }
+            self.transitions.push(t);
+        }
+    }
+
+    fn on_cycle(&mut self, core: &GatewayCore, c: &OutputCycle) {
+        let s = &mut self.snapshot;
+        s.mode = core.gateway.mode();
+        s.last_cycle = Some(SnapshotFix {
+            kind: format!("{:?}", c.fix.kind).to_lowercase(),
+            lat_deg: c.fix.lat_deg,
+            lon_deg: c.fix.lon_deg,
+            sigma_m: c.fix.sigma.map(|x| x.lat_m.hypot(x.lon_m)),
+        });
+        let gps_lost = matches!(s.mode, Some(Mode::Vision | Mode::Predicting | Mode::None));
+        s.outage_s = match (gps_lost, self.last_usable_fix) {
+            (true, Some(f)) => Some(c.t.since_ns(f) as f64 * 1e-9),
+            _ => None,
+        };
+        s.bad_sentences = core.stats().bad();
+        s.sentences_dropped = self.counters.sentences_dropped.load(Ordering::Relaxed);
+        s.outages = self.outages;
+        if let Some(v) = &self.vision {
+            s.frames = v.camera.frames.load(Ordering::Relaxed);
+            s.frames_dropped = v.camera.dropped.load(Ordering::Relaxed);
+            if let Ok(st) = v.slam_stats.lock() {
+                s.loops_closed = st.loops_closed;
+            }
+        }
+        self.publish.publish(s.clone());
+    }
+
+    fn finish(self) -> Result<Option<VisionSummary>, PipelineError> {
+        let Some(v) = self.vision else {
+            return Ok(None);
+        };
+        let camera = v.camera.clone();
+        let fixes_lost = v.fixes_lost;
+        let slam = v.finish()?;
+        Ok(Some(VisionSummary {
+            slam,
+            frames_captured: camera.frames.load(Ordering::Relaxed),
+            frames_dropped: camera.dropped.load(Ordering::Relaxed),
+            bad_frames: camera.bad.load(Ordering::Relaxed),
+            fixes_lost,
+            outages: self.outages,
+            transitions: self.transitions,
+        }))
+    }
+}
+
 /// Runs until `shutdown` is set, or the GPS input (a file) ends. `on_event` is called on the
 /// core thread; keep it short.
 pub fn run(
     cfg: &Config,
-    io: PipelineIo,
+    mut io: PipelineIo,
     shutdown: Arc<AtomicBool>,
     mut on_event: impl FnMut(PipelineEvent) + Send + 'static,
 ) -> Result<RunSummary, PipelineError> {
@@ -111,15 +287,18 @@ pub fn run(
     let writer_stop = Arc::new(AtomicBool::new(false));
     let reader_stop = Arc::new(AtomicBool::new(false));
     let counters = Arc::new(OutputCounters::default());
+    let is_file = std::fs::metadata(&io.gps)
+        .map(|m| m.is_file())
+        .unwrap_or(false);
+    if is_file && io.camera.is_some() {
+        return Err(PipelineError::FileWithCamera(io.gps.clone()));
+    }
     let (output, writer) = NmeaOutput::spawn(io.output, counters.clone(), writer_stop.clone())?;
     let date_hint = Some(chrono::Utc::now().date_naive());
     let mut core = GatewayCore::new(cfg.gateway(), date_hint);
 
     let heartbeat = io.heartbeat.clone();
     beat(&heartbeat);
-    let is_file = std::fs::metadata(&io.gps)
-        .map(|m| m.is_file())
-        .unwrap_or(false);
     if is_file {
         let bytes = std::fs::read(&io.gps).map_err(|source| PipelineError::Read {
             path: io.gps.clone(),
@@ -148,9 +327,28 @@ pub fn run(
             },
         );
         on_event(PipelineEvent::SourceEnded);
-        return Ok(finish(core, output, writer, counters, writer_stop));
+        let summary = finish(core, output, writer, counters, writer_stop, None);
+        return Ok(summary);
     }
 
+    let vision = match io.camera.take() {
+        Some(c) => {
+            tracing::info!(camera = %c.name, speed = c.pacing.speed, "camera open");
+            core.gateway.enable_vision(cfg.degrade());
+            core.keep_fixes();
+            Some(VisionStage::spawn(c)?)
+        }
+        None => None,
+    };
+    let mut side = CoreSide {
+        vision,
+        snapshot: Snapshot::default(),
+        publish: io.snapshot.clone(),
+        transitions: Vec::new(),
+        outages: 0,
+        last_usable_fix: None,
+        counters: counters.clone(),
+    };
     let (tx, rx) = crossbeam_channel::bounded(SOURCE_QUEUE);
     let spec = GpsInputSpec {
         path: io.gps.clone(),
@@ -169,7 +367,9 @@ pub fn run(
                     .next_deadline()
                     .map(|d| Duration::from_nanos(d.since_ns(now).clamp(0, MAX_WAIT.as_nanos() as i64) as u64))
                     .unwrap_or(MAX_WAIT);
-                match rx.recv_timeout(wait) {
+                let got = rx.recv_timeout(wait);
+                side.take_news(&mut core, Timestamp::now());
+                match got {
                     Ok(SourceEvent::Data(chunk)) => core.push_bytes(chunk.t, &chunk.bytes, &mut cycles),
                     Ok(SourceEvent::Opened { kind }) => {
                         tracing::info!(?kind, "GPS input open");
@@ -189,19 +389,28 @@ pub fn run(
                     tracing::debug!(reason = bad.reason.as_str(), detail = bad.detail, text = %bad.text, "bad sentence skipped");
                 }
                 core.tick(Timestamp::now(), &mut cycles);
+                side.after_bytes(&mut core);
                 for c in cycles.drain(..) {
                     output.send(Cycle { t: c.t, sentences: c.sentences.clone() });
+                    side.on_cycle(&core, &c);
                     on_event(PipelineEvent::Cycle(Box::new(c)));
                 }
             }
-            (core, output)
+            (core, output, side)
         })
         .map_err(|e| PipelineError::Thread("core", e))?;
     let joined = core_thread.join();
     reader_stop.store(true, Ordering::Relaxed);
     let _ = reader.join();
     match joined {
-        Ok((core, output)) => Ok(finish(core, output, writer, counters, writer_stop)),
+        Ok((core, output, side)) => {
+            let vision = side.finish();
+            let summary = finish(core, output, writer, counters, writer_stop, None);
+            Ok(RunSummary {
+                vision: vision?,
+                ..summary
+            })
+        }
         Err(_) => {
             writer_stop.store(true, Ordering::Relaxed);
             let _ = writer.join();
@@ -219,6 +428,7 @@ fn finish(
     writer: std::thread::JoinHandle<()>,
     counters: Arc<OutputCounters>,
     writer_stop: Arc<AtomicBool>,
+    vision: Option<VisionSummary>,
 ) -> RunSummary {
     // Dropping the sender lets the writer finish what is queued (it lingers ≤ 500 ms), then exit.
     drop(output);
@@ -230,176 +440,8 @@ fn finish(
         sentences_written: counters.sentences_written.load(Ordering::Relaxed),
         sentences_dropped: counters.sentences_dropped.load(Ordering::Relaxed),
         output_reopens: counters.reopens.load(Ordering::Relaxed),
+        vision,
     }
-}
-
-/// Jobs queued for the graph worker (nodes come every ~10 m, SIFT fingerprints at turns).
-pub const GRAPH_QUEUE: usize = 64;
-
-/// What the frame loop hands the graph worker.
-enum GraphJob {
-    Node {
-        odometry: Odometry,
-        travelled_m: f64,
-    },
-    Sift {
-        node: usize,
-        left: GrayImage,
-        right: GrayImage,
-    },
-    Anchor {
-        node: usize,
-        world_from_node: Pose2,
-        covariance: nalgebra::Matrix3<f64>,
-    },
-}
-
-/// What the graph worker reports: a SIFT fingerprint's outcome (with MLR's first step after a
-/// loop), or a further step's correction while the loop converges.
-enum GraphNews {
-    Sift(SiftOutcome),
-    Refined(Vec<Pose2>),
-}
-
-/// The worker refines an unconverged loop correction after this long without a job.
-const GRAPH_IDLE: Duration = Duration::from_millis(5);
-
-/// The graph worker: [`Topo`] on its own thread.
-pub struct GraphWorker {
-    jobs: std::sync::mpsc::SyncSender<GraphJob>,
-    news: std::sync::mpsc::Receiver<GraphNews>,
-    handle: std::thread::JoinHandle<Topo>,
-    /// SIFT fingerprints dropped because the worker lagged.
-    pub sift_dropped: usize,
-    /// Every SIFT fingerprint's outcome, in order.
-    pub outcomes: Vec<SiftOutcome>,
-}
-
-impl GraphWorker {
-    /// Starts the `navgate-graph` thread around `topo`.
-    pub fn spawn(mut topo: Topo) -> Result<Self, PipelineError> {
-        let (jobs, job_rx) = std::sync::mpsc::sync_channel::<GraphJob>(GRAPH_QUEUE);
-        let (news_tx, news) = std::sync::mpsc::channel();
-        let handle = std::thread::Builder::new()
-            .name("navgate-graph".into())
-            .spawn(move || loop {
-                use std::sync::mpsc::RecvTimeoutError;
-                match job_rx.recv_timeout(GRAPH_IDLE) {
-                    Ok(GraphJob::Node {
-                        odometry,
-                        travelled_m,
-                    }) => {
-                        topo.add_node(&odometry, travelled_m);
-                    }
-                    Ok(GraphJob::Sift { node, left, right }) => {
-                        let _ = news_tx.send(GraphNews::Sift(topo.add_sift(node, &left, &right)));
-                    }
-                    Ok(GraphJob::Anchor {
-                        node,
-                        world_from_node,
-                        covariance,
-                    }) => {
-                        topo.add_anchor(node, world_from_node, &covariance);
-                    }
-                    Err(RecvTimeoutError::Timeout) => {
-                        if let Some(nodes) = topo.refine() {
-                            let _ = news_tx.send(GraphNews::Refined(nodes));
-                        }
-                    }
-                    Err(RecvTimeoutError::Disconnected) => break topo,
-                }
-            })
-            .map_err(|e| PipelineError::Thread("graph", e))?;
-        Ok(Self {
-            jobs,
-            news,
-            handle,
-            sift_dropped: 0,
-            outcomes: Vec::new(),
-        })
-    }
-
-    /// Passes one frame's requests on: nodes always (blocking only if 64 are queued), SIFT
-    /// fingerprints only if there is room.
-    fn send(&mut self, requests: &[GraphRequest], left: &GrayImage, right: &GrayImage) {
-        for r in requests {
-            match *r {
-                GraphRequest::Node {
-                    odometry,
-                    travelled_m,
-                    ..
-                } => {
-                    let _ = self.jobs.send(GraphJob::Node {
-                        odometry,
-                        travelled_m,
-                    });
-                }
-                GraphRequest::Anchor {
-                    node,
-                    world_from_node,
-                    covariance,
-                } => {
-                    let _ = self.jobs.send(GraphJob::Anchor {
-                        node,
-                        world_from_node,
-                        covariance,
-                    });
-                }
-                GraphRequest::Sift { node } => {
-                    let job = GraphJob::Sift {
-                        node,
-                        left: left.clone(),
-                        right: right.clone(),
-                    };
-                    if self.jobs.try_send(job).is_err() {
-                        self.sift_dropped += 1;
-                    }
-                }
-            }
-        }
-    }
-
-    /// The latest correction that arrived since the last call, if any (never waits).
-    fn latest_correction(&mut self) -> Option<Vec<Pose2>> {
-        let mut latest = None;
-        while let Ok(news) = self.news.try_recv() {
-            match news {
-                GraphNews::Sift(o) => {
-                    if let Some(c) = &o.corrected {
-                        latest = Some(c.clone());
-                    }
-                    self.outcomes.push(o);
-                }
-                GraphNews::Refined(nodes) => latest = Some(nodes),
-            }
-        }
-        latest
-    }
-
-    /// Lets the worker finish its queue and returns the final graph with every outcome.
-    pub fn finish(mut self) -> Result<(Topo, Vec<SiftOutcome>, usize), PipelineError> {
-        drop(self.jobs);
-        let mut topo = self.handle.join().map_err(|_| {
-            PipelineError::Thread("graph", std::io::Error::other("graph worker panicked"))
-        })?;
-        topo.finish();
-        for news in self.news.try_iter() {
-            if let GraphNews::Sift(o) = news {
-                self.outcomes.push(o);
-            }
-        }
-        Ok((topo, self.outcomes, self.sift_dropped))
-    }
-}
-
-/// The high level of a replay: the frame-side [`HighLevel`] and its worker.
-pub struct HighLevelRun {
-    pub front: HighLevel,
-    pub worker: GraphWorker,
-    /// GPS fused at both levels (`replay --gps on`).
-    pub gps: Option<GpsFusion>,
-    /// Wall time of each fix's fusion on the frame side (the frames that took one), ms.
-    pub gps_fix_ms: Vec<f64>,
 }
 
 /// Frames decoded ahead of the SLAM in a replay.
@@ -444,39 +486,15 @@ pub fn replay_dataset(
         match frame {
             Ok(f) => {
                 let t_s = f.t.as_secs_f64();
-                if high
-                    .as_deref()
-                    .and_then(|h| h.gps.as_ref())
-                    .is_some_and(|g| g.fix_due(t_s))
-                {
-                    // Fingerprints in step with the fixes: this frame starts the fix's node.
-                    slam.request_handover();
-                }
-                let estimate = slam.step(&f.left, &f.right, t_s);
+                let (estimate, frame) = step_frame(
+                    slam,
+                    high.as_deref_mut(),
+                    &f.left,
+                    &f.right,
+                    t_s,
+                    always_refine,
+                );
                 counts.frames += 1;
-                let frame = high.as_deref_mut().map(|h| {
-                    if let Some(c) = h.worker.latest_correction() {
-                        h.front.apply_correction(&c);
-                    }
-                    let mut frame = h.front.on_estimate(&estimate);
-                    if let Some(g) = h.gps.as_mut() {
-                        let before = (g.stats.fused, g.stats.rejected, g.stats.aligning);
-                        let started = std::time::Instant::now();
-                        g.on_estimate(&estimate, &mut h.front, &mut frame);
-                        let took_ms = started.elapsed().as_secs_f64() * 1e3;
-                        if (g.stats.fused, g.stats.rejected, g.stats.aligning) != before {
-                            h.gps_fix_ms.push(took_ms);
-                        }
-                        if g.config().refine_without_fixes {
-                            slam.set_track_refine(always_refine || !g.fused_recently(t_s));
-                        }
-                    }
-                    h.worker.send(&frame.requests, &f.left, &f.right);
-                    if frame.request_handover {
-                        slam.request_handover();
-                    }
-                    frame
-                });
                 on_estimate(&estimate, &f.left, frame.as_ref().zip(high.as_deref()));
             }
             Err(e) => {
@@ -489,4 +507,48 @@ pub fn replay_dataset(
         PipelineError::Thread("frames", std::io::Error::other("frame reader panicked"))
     })?;
     Ok(counts)
+}
+
+/// One frame through both levels at dataset time `t_s`: a fix due starts a new fingerprint
+/// (fingerprints in step with the fixes), the low level steps, MLR's latest correction is
+/// applied, the high level places the vehicle, the fix is fused (its wall time kept in
+/// `gps_fix_ms`), the graph worker gets the frame's requests, and a hand-over the high level
+/// asks for is passed on. `always_refine`: the low level's own `track_refine`
+/// (`refine_without_fixes` turns it on only while no fix is being fused).
+pub fn step_frame(
+    slam: &mut LowLevel,
+    high: Option<&mut HighLevelRun>,
+    left: &GrayImage,
+    right: &GrayImage,
+    t_s: f64,
+    always_refine: bool,
+) -> (LocalEstimate, Option<HighLevelFrame>) {
+    let Some(h) = high else {
+        return (slam.step(left, right, t_s), None);
+    };
+    if h.gps.as_ref().is_some_and(|g| g.fix_due(t_s)) {
+        slam.request_handover();
+    }
+    let estimate = slam.step(left, right, t_s);
+    if let Some(c) = h.worker.latest_correction() {
+        h.front.apply_correction(&c);
+    }
+    let mut frame = h.front.on_estimate(&estimate);
+    if let Some(g) = h.gps.as_mut() {
+        let before = (g.stats.fused, g.stats.rejected, g.stats.aligning);
+        let started = std::time::Instant::now();
+        g.on_estimate(&estimate, &mut h.front, &mut frame);
+        let took_ms = started.elapsed().as_secs_f64() * 1e3;
+        if (g.stats.fused, g.stats.rejected, g.stats.aligning) != before {
+            h.gps_fix_ms.push(took_ms);
+        }
+        if g.config().refine_without_fixes {
+            slam.set_track_refine(always_refine || !g.fused_recently(t_s));
+        }
+    }
+    h.worker.send(&frame.requests, left, right);
+    if frame.request_handover {
+        slam.request_handover();
+    }
+    (estimate, Some(frame))
 }

@@ -2,8 +2,10 @@
 //!
 //! Also the serial-port helpers (allowed baud rates, raw 8N1 termios) shared with [`crate::outputs`].
 
+pub mod camera;
 pub mod dataset;
 pub mod gps_serial;
+pub mod sim_camera;
 pub mod sim_writer;
 
 pub use gps_serial::{spawn_gps_reader, Chunk, GpsInputSpec, SourceEvent, SourceKind};

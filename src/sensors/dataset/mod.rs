@@ -72,6 +72,8 @@ pub enum DatasetLayout {
     Kitti,
     /// EuRoC ASL: `mav0/cam0/data.csv`, `mav0/cam1/data.csv`, `sensor.yaml`s.
     Euroc,
+    /// Rendered live by the simulator (the daemon's `sim` camera); nothing on disk.
+    Simulated,
 }
 
 /// Errors of the dataset readers; each names the file and, where it applies, the line and field.
@@ -134,6 +136,11 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn FrameSource>, DatasetError> {
         DatasetLayout::Ours => Box::new(OursSource::open(path)?),
         DatasetLayout::Kitti => Box::new(KittiSource::open(path)?),
         DatasetLayout::Euroc => Box::new(EurocSource::open(path)?),
+        DatasetLayout::Simulated => {
+            return Err(DatasetError::UnknownLayout {
+                path: path.to_path_buf(),
+            })
+        }
     })
 }
 
