@@ -57,26 +57,6 @@ fn silence_receiver(path: &Path) -> usize {
     dropped
 }
 
-/// Our cycles: per UTC time (ms of the day), the GGA quality and position we sent.
-fn our_cycles(output: &str) -> BTreeMap<i64, (u8, Option<(f64, f64)>)> {
-    let mut out = BTreeMap::new();
-    for line in output.lines().filter(|l| l.starts_with("$GPGGA")) {
-        let f: Vec<&str> = line.split(',').collect();
-        let hms = f[1];
-        let ms = (hms[0..2].parse::<i64>().expect("h") * 3600
-            + hms[2..4].parse::<i64>().expect("m") * 60)
-            * 1000
-            + (hms[4..].parse::<f64>().expect("s") * 1000.0).round() as i64;
-        let deg = |v: &str, d: usize, hemi: &str| -> Option<f64> {
-            let x = v.get(..d)?.parse::<f64>().ok()? + v.get(d..)?.parse::<f64>().ok()? / 60.0;
-            Some(if hemi == "S" || hemi == "W" { -x } else { x })
-        };
-        let pos = deg(f[2], 2, f[3]).zip(deg(f[4], 3, f[5]));
-        out.insert(ms, (f[6].parse().expect("quality"), pos));
-    }
-    out
-}
-
 #[test]
 fn gpsd_reports_dead_reckoning_exactly_while_vision_carries_the_fix() {
     if !have_program("gpsd", "-V") {

@@ -59,21 +59,28 @@ pub struct RunArgs {
     /// Navigator port: serial device, pty, FIFO, capture file, or "-" for stdout.
     #[arg(long, value_name = "PATH")]
     pub nmea_out: Option<String>,
+    /// Frames for the SLAM: "none" (pass-through), "dataset:DIR" (a recorded dataset at its
+    /// frame times) or "sim:SCENARIO" (rendered live); sets camera.source and camera.path.
+    #[arg(long, value_name = "SOURCE")]
+    pub camera: Option<String>,
 }
 
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
-    /// Receiver log to replay (default: a real drive from ../shared/data if present, else the
-    /// built-in gpsd regression log).
-    #[arg(long, value_name = "FILE")]
+    /// Scenario the simulator drives and renders live: a built-in name or a scenario file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "city-loop")]
+    pub scenario: String,
+    /// Instead of a scenario: a receiver log replayed through the pass-through gateway (no
+    /// camera).
+    #[arg(long, value_name = "FILE", conflicts_with = "scenario")]
     pub log: Option<PathBuf>,
-    /// Replay speed factor (1 = real time).
+    /// Speed factor (1 = real time).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
-    /// Also write the corrected NMEA to this path (the pty is always created).
+    /// Write the corrected NMEA to this path instead of a new pty.
     #[arg(long, value_name = "PATH")]
     pub nmea_out: Option<String>,
-    /// Stop after this many seconds of log time (default: the whole log).
+    /// Stop after this many seconds of drive (or log) time (default: all of it).
     #[arg(long, value_name = "S")]
     pub seconds: Option<f64>,
     /// Config file layered over the built-in default.
@@ -157,9 +164,14 @@ pub struct SimArgs {
     /// 320x240 or 640x480 (default: the scenario's).
     #[arg(long, value_name = "WxH")]
     pub resolution: Option<String>,
-    /// Dataset length (default: the scenario's, or the whole route).
+    /// Drive time at which the dataset ends (default: the scenario's duration, or the whole
+    /// route).
     #[arg(long, value_name = "S")]
     pub seconds: Option<f64>,
+    /// Drive time at which the dataset starts (the receiver's error process still runs from
+    /// 0); times.txt and gps.nmea keep the drive's times.
+    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    pub from: f64,
     /// Folder with brick.png, grass.png, gravel.png (default: the checkout's shared data;
     /// procedural stand-ins when missing).
     #[arg(long, value_name = "DIR")]

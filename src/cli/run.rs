@@ -2,8 +2,11 @@
 
 use super::sd_notify::{spawn_health, Notifier};
 use super::RunArgs;
-use crate::config::Config;
-use crate::pipeline::{self, PipelineEvent, PipelineIo};
+use crate::config::{CameraSource, Config};
+use crate::pipeline::{self, CameraInput, PipelineEvent, PipelineIo};
+use crate::sensors::camera::Pacing;
+use crate::sensors::dataset::open_dataset;
+use crate::sensors::sim_camera::SimCamera;
 use anyhow::Context;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
@@ -26,6 +29,34 @@ pub(super) fn shutdown_on_signals() -> anyhow::Result<Arc<AtomicBool>> {
     Ok(flag)
 }
 
+/// The configured camera, its dataset time 0 now.
+pub(super) fn camera_input(cfg: &Config) -> anyhow::Result<Option<CameraInput>> {
+    let path = &cfg.camera.path;
+    Ok(match cfg.camera.source {
+        CameraSource::None => None,
+        CameraSource::Dataset => {
+            let source = open_dataset(std::path::Path::new(path))
+                .with_context(|| format!("camera.path = {path:?}"))?;
+            Some(CameraInput {
+                source,
+                pacing: Pacing::first_frame_now(cfg.camera.speed),
+                name: format!("dataset {path}"),
+            })
+        }
+        CameraSource::Sim => {
+            let (_, rig, world, seconds) =
+                super::sim::sim_world(path).with_context(|| format!("camera.path = {path:?}"))?;
+            let pacing = Pacing::now(cfg.camera.speed);
+            let source = SimCamera::new(Arc::new(world), rig, pacing, seconds);
+            Some(CameraInput {
+                source: Box::new(source),
+                pacing,
+                name: format!("simulator {path}"),
+            })
+        }
+    })
+}
+
 pub(super) fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let mut overrides = Vec::new();
     if let Some(gps) = &args.gps {
@@ -33,6 +64,11 @@ pub(super) fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(out) = &args.nmea_out {
         overrides.push(("output.path", format!("{out:?}")));
+    }
+    if let Some(camera) = &args.camera {
+        let (source, path) = camera.split_once(':').unwrap_or((camera.as_str(), ""));
+        overrides.push(("camera.source", format!("{source:?}")));
+        overrides.push(("camera.path", format!("{path:?}")));
     }
     let cfg = load_config(args.config.as_deref(), &overrides)?;
     super::init_logging(&cfg.log.level);
@@ -43,6 +79,8 @@ pub(super) fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         gps: cfg.gps.path.clone(),
         output: pipeline::output_target(&cfg.output.path, cfg.output.baud),
         heartbeat: heartbeat.clone(),
+        camera: camera_input(&cfg)?,
+        snapshot: Default::default(),
     };
     let health_stop = Arc::new(AtomicBool::new(false));
     let health = spawn_health(Notifier::from_env(), heartbeat, health_stop.clone())

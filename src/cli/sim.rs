@@ -104,6 +104,27 @@ fn load_photos(dir: &Path) -> Photos {
     Photos::or_procedural(brick.as_ref(), grass.as_ref(), gravel.as_ref(), 17)
 }
 
+/// A scenario's world for live rendering (`camera.source = "sim"`, `navgate demo`): the
+/// scenario, its rig at the scenario's resolution, the world, and the drive's length (the
+/// scenario's `duration_s`, else the route's end).
+pub(super) fn sim_world(
+    arg: &str,
+) -> anyhow::Result<(Scenario, StereoRig, crate::sim::world::SimWorld, f64)> {
+    let (sc, _, base) = load_scenario(arg)?;
+    let mut rig = load_rig(&sc.camera.rig, base.as_deref())?;
+    rig.left = scaled(&rig.left, sc.camera.width, sc.camera.height);
+    rig.right = scaled(&rig.right, sc.camera.width, sc.camera.height);
+    let photos = load_photos(Path::new(DEFAULT_TEXTURES));
+    let world = crate::sim::world::SimWorld::new(
+        &sc,
+        &rig,
+        &photos,
+        crate::sim::render::RenderOptions::default(),
+    );
+    let seconds = sc.scenario.duration_s.unwrap_or(world.route.end_t_s);
+    Ok((sc, rig, world, seconds))
+}
+
 pub(super) fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
     let (mut sc, text, base) = load_scenario(&args.scenario)?;
     if let Some(r) = &args.resolution {
@@ -128,8 +149,15 @@ pub(super) fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
             textures.display()
         );
     }
+    if !(args.from.is_finite() && args.from >= 0.0) {
+        bail!(
+            "--from {}: allowed: a drive time in seconds, 0 or more",
+            args.from
+        );
+    }
     let opts = SimOptions {
         seconds: args.seconds,
+        from_s: args.from,
         threads: args.threads,
         progress: true,
         ..SimOptions::default()

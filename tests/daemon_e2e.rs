@@ -1,0 +1,325 @@
+//! `navgate run` end to end: the simulator as camera (a rendered `city-loop` dataset played at
+//! its frame times, drive time 110-185 s: GPS, then the 300 m tunnel with a left turn inside,
+//! then the exit), the simulated receiver's NMEA written into a pty at its epoch times, and the
+//! daemon's output pty carried by this test into a second pty that a real gpsd (3.22) reads.
+//!
+//! Must hold: a cycle at least every output period (1 s) from the first fix on; gpsd's TPV
+//! `status: 5` exactly for our quality-6 cycles, and every tunnel second among them; gpsd's
+//! positions equal ours; ours near the ground truth (figures printed); SIGTERM → exit ≤ 2 s
+//! with the summary line.
+
+mod gpsd_harness;
+
+use gpsd_harness::*;
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader, ErrorKind, Read};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Drive time the dataset starts and ends at (the tunnel: no fix 150-174 s).
+const FROM_S: f64 = 110.0;
+const TO_S: f64 = 185.0;
+/// The tunnel's silent receiver, drive seconds.
+const TUNNEL: (f64, f64) = (151.0, 173.0);
+/// UTC of drive time 0 (the scenario's `utc_start`), ms of the day.
+const UTC_START_MS: i64 = 10 * 3_600_000;
+
+/// The receiver's epochs: (drive time, bytes), an epoch starting at each RMC.
+fn epochs(gps: &str) -> Vec<(f64, Vec<u8>)> {
+    let mut out: Vec<(f64, Vec<u8>)> = Vec::new();
+    for line in gps.lines() {
+        if line.starts_with("$GPRMC") {
+            let hms = line.split(',').nth(1).expect("time");
+            let s = hms[0..2].parse::<f64>().expect("h") * 3600.0
+                + hms[2..4].parse::<f64>().expect("m") * 60.0
+                + hms[4..].parse::<f64>().expect("s");
+            out.push((s - UTC_START_MS as f64 / 1000.0, Vec::new()));
+        }
+        if let Some(last) = out.last_mut() {
+            last.1.extend_from_slice(line.as_bytes());
+            last.1.extend_from_slice(b"\r\n");
+        }
+    }
+    out
+}
+
+/// Ground truth: (drive time, lat, lon) per frame.
+fn truth(dir: &Path) -> Vec<(f64, f64, f64)> {
+    let text = std::fs::read_to_string(dir.join("groundtruth.csv")).expect("groundtruth.csv");
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
+            (f[0], f[1], f[2])
+        })
+        .collect()
+}
+
+/// Horizontal distance, metres, between two nearby positions.
+fn distance_m(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let m_lat = 111_132.0;
+    let m_lon = 111_320.0 * a.0.to_radians().cos();
+    ((a.0 - b.0) * m_lat).hypot((a.1 - b.1) * m_lon)
+}
+
+#[test]
+fn the_daemon_carries_the_navigator_through_the_tunnel() {
+    if !have_program("gpsd", "-V") {
+        if std::env::var_os("CI").is_some() {
+            panic!("gpsd not installed (CI: tests/run-all.sh installs gpsd and gpsd-clients)");
+        }
+        println!("SKIPPED: gpsd not installed (apt-get install -y gpsd gpsd-clients)");
+        return;
+    }
+    let tmp = TempDir::new("daemon_e2e");
+    let data = tmp.0.join("drive");
+    let sim = Command::new(env!("CARGO_BIN_EXE_navgate"))
+        .args(["sim", "--scenario", "city-loop"])
+        .args([
+            "--from",
+            &FROM_S.to_string(),
+            "--seconds",
+            &TO_S.to_string(),
+        ])
+        .arg("--out")
+        .arg(&data)
+        .output()
+        .expect("navgate sim");
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let gps_text = std::fs::read_to_string(data.join("gps.nmea")).expect("gps.nmea");
+    let epochs = epochs(&gps_text);
+    assert!(epochs.len() >= 70, "{} epochs", epochs.len());
+    let truth = truth(&data);
+
+    // gpsd on the navigator's side of the wire.
+    let navigator = Pty::open();
+    let mut wire = Pty::open();
+    let (gpsd, client) = (0..3)
+        .find_map(|_| {
+            let g = start_gpsd(&tmp, &wire.path).ok()?;
+            let c = Client::connect(g.port, Duration::from_secs(5)).ok()?;
+            Some((g, c))
+        })
+        .expect("gpsd starts");
+    let receiver = Pty::open();
+
+    let mut child = Command::new(env!("CARGO_BIN_EXE_navgate"))
+        .arg("run")
+        .arg("--gps")
+        .arg(&receiver.path)
+        .arg("--nmea-out")
+        .arg(&navigator.path)
+        .arg("--camera")
+        .arg(format!("dataset:{}", data.display()))
+        .env("NAVGATE_LOG_LEVEL", "info")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("navgate run");
+    let (open_tx, open_rx) = mpsc::channel();
+    let log = Arc::new(Mutex::new(String::new()));
+    let stderr = child.stderr.take().expect("stderr");
+    let log_w = log.clone();
+    let log_thread = std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains("camera open") {
+                let _ = open_tx.send(Instant::now());
+            }
+            let mut l = log_w.lock().expect("log");
+            l.push_str(&line);
+            l.push('\n');
+        }
+    });
+    let started = open_rx
+        .recv_timeout(Duration::from_secs(30))
+        .unwrap_or_else(|_| panic!("no `camera open`: {}", log.lock().expect("log")));
+
+    // The wire: our output to gpsd, and kept.
+    let ours = Arc::new(Mutex::new(String::new()));
+    let stop = Arc::new(AtomicBool::new(false));
+    let (ours_w, stop_w) = (ours.clone(), stop.clone());
+    let mut from_us = navigator.master.try_clone().expect("navigator master");
+    let forwarder = std::thread::spawn(move || {
+        let mut buf = [0u8; 4096];
+        while !stop_w.load(Ordering::Relaxed) {
+            match from_us.read(&mut buf) {
+                Ok(0) => std::thread::sleep(Duration::from_millis(5)),
+                Ok(n) => {
+                    ours_w
+                        .lock()
+                        .expect("ours")
+                        .push_str(&String::from_utf8_lossy(&buf[..n]));
+                    wire.write_all(&buf[..n], Duration::from_secs(2))
+                        .expect("to gpsd");
+                }
+                Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                    std::thread::sleep(Duration::from_millis(5))
+                }
+                Err(e) => panic!("navigator pty: {e}"),
+            }
+        }
+        wire
+    });
+    // The receiver: each epoch at its drive time, dataset time FROM_S being `started`.
+    let mut rx_pty = receiver;
+    for (t, bytes) in &epochs {
+        let due = started + Duration::from_secs_f64((t - FROM_S).max(0.0));
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        rx_pty
+            .write_all(bytes, Duration::from_secs(2))
+            .expect("receiver pty");
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    let term = Instant::now();
+    kill(Pid::from_raw(child.id() as i32), Signal::SIGTERM).expect("SIGTERM");
+    let status = child.wait().expect("wait");
+    let exit_s = term.elapsed().as_secs_f64();
+    let mut stdout = String::new();
+    child
+        .stdout
+        .take()
+        .expect("stdout")
+        .read_to_string(&mut stdout)
+        .expect("stdout");
+    let _ = log_thread.join();
+    std::thread::sleep(Duration::from_millis(300));
+    stop.store(true, Ordering::Relaxed);
+    let _wire = forwarder.join().expect("forwarder");
+    let rx = client.finish();
+    let gpsd_log = gpsd.log_tail();
+    drop(gpsd);
+    let log = log.lock().expect("log").clone();
+    assert!(status.success(), "navgate run: {status}\n{log}");
+    assert!(exit_s <= 2.0, "SIGTERM → exit took {exit_s:.2} s");
+    let summary: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("summary line")).expect("JSON");
+
+    // Our cycles: one at least every period from the first fix on.
+    let ours_text = ours.lock().expect("ours").clone();
+    let kept = Path::new(env!("CARGO_TARGET_TMPDIR")).join("daemon_e2e");
+    let _ = std::fs::create_dir_all(&kept);
+    let _ = std::fs::write(kept.join("output.nmea"), &ours_text);
+    let _ = std::fs::write(kept.join("navgate.log"), &log);
+    let _ = std::fs::write(kept.join("summary.json"), &stdout);
+    let ours = our_cycles(&ours_text);
+    let positioned: Vec<(i64, u8, (f64, f64))> = ours
+        .iter()
+        .filter_map(|(t, (q, p))| p.filter(|_| *q != 0).map(|p| (*t, *q, p)))
+        .collect();
+    assert!(
+        positioned.len() >= 70,
+        "{} positioned cycles",
+        positioned.len()
+    );
+    for w in positioned.windows(2) {
+        assert!(
+            w[1].0 - w[0].0 <= 1_300,
+            "a gap of {} ms after {} ms",
+            w[1].0 - w[0].0,
+            w[0].0
+        );
+    }
+    // The tunnel: every second carried, as estimated.
+    let drive_s = |ms: i64| (ms - UTC_START_MS) as f64 / 1000.0;
+    let in_tunnel: Vec<&(i64, u8, (f64, f64))> = positioned
+        .iter()
+        .filter(|(t, _, _)| (TUNNEL.0..=TUNNEL.1).contains(&drive_s(*t)))
+        .collect();
+    assert!(
+        in_tunnel.len() >= 20 && in_tunnel.iter().all(|(_, q, _)| *q == 6),
+        "tunnel cycles: {:?}",
+        in_tunnel
+            .iter()
+            .map(|(t, q, _)| (drive_s(*t), *q))
+            .collect::<Vec<_>>()
+    );
+    // gpsd: status 5 exactly for quality 6, our positions.
+    let mut tpv = BTreeMap::new();
+    for t in &rx.tpvs {
+        if let Some(ms) = t.t_ms {
+            tpv.insert(ms.rem_euclid(86_400_000), t.clone());
+        }
+    }
+    let (mut matched, mut dead_reckoning) = (0, 0);
+    for (t, q, (lat, lon)) in &positioned {
+        let Some(got) = tpv.get(t) else { continue };
+        let (Some(glat), Some(glon)) = (got.lat, got.lon) else {
+            continue;
+        };
+        matched += 1;
+        assert_eq!(
+            got.status == Some(5),
+            *q == 6,
+            "cycle at {t} ms: {}",
+            got.raw
+        );
+        dead_reckoning += usize::from(got.status == Some(5));
+        assert!(
+            (glat - lat).abs() < 2e-7 && (glon - lon).abs() < 2e-7,
+            "cycle at {t} ms: ours ({lat}, {lon}), gpsd ({glat}, {glon})"
+        );
+    }
+    assert!(
+        matched + 3 >= positioned.len(),
+        "gpsd reported {matched} of our {} cycles: {}",
+        positioned.len(),
+        gpsd_log
+    );
+    assert!(dead_reckoning >= 20, "{dead_reckoning} status-5 TPVs");
+    // Ours against the ground truth.
+    let gt = |s: f64| -> Option<(f64, f64)> {
+        let k = truth.partition_point(|r| r.0 < s);
+        truth.get(k).map(|r| (r.1, r.2))
+    };
+    let mut errors: Vec<(f64, u8, f64)> = positioned
+        .iter()
+        .filter_map(|(t, q, p)| gt(drive_s(*t)).map(|g| (drive_s(*t), *q, distance_m(*p, g))))
+        .collect();
+    errors.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let all: Vec<f64> = errors.iter().map(|e| e.2).collect();
+    let tunnel: Vec<f64> = errors.iter().filter(|e| e.1 == 6).map(|e| e.2).collect();
+    let exit = errors
+        .iter()
+        .find(|e| e.0 > TUNNEL.1 && e.1 != 6)
+        .map(|e| e.2)
+        .unwrap_or(f64::NAN);
+    let max_tunnel = tunnel.iter().cloned().fold(0.0, f64::max);
+    println!(
+        "daemon e2e: {} cycles ({} estimated), gpsd matched {matched} ({dead_reckoning} status 5); \
+         error vs truth mean {:.2} m, in the tunnel mean {:.2} m max {:.2} m, first fused after it {:.2} m; \
+         SIGTERM → exit {exit_s:.2} s; frames {} dropped {}",
+        positioned.len(),
+        tunnel.len(),
+        mean(&all),
+        mean(&tunnel),
+        max_tunnel,
+        exit,
+        summary["vision"]["frames_captured"],
+        summary["vision"]["frames_dropped"],
+    );
+    assert!(
+        mean(&all) < 5.0,
+        "mean error {:.2} m: {errors:?}",
+        mean(&all)
+    );
+    assert!(
+        max_tunnel < 30.0,
+        "tunnel error up to {max_tunnel:.2} m: {errors:?}"
+    );
+    assert!(
+        summary["vision"]["outages"].as_u64() >= Some(1),
+        "{summary}"
+    );
+}
