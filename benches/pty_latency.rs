@@ -3,8 +3,13 @@
 //!
 //! A 10 Hz receiver epoch (GGA + RMC) is written into the GPS pty; the latency of an epoch is
 //! from the moment its last byte was written to the moment our GGA for it has been read in full
-//! from the navigator pty. `cargo bench --bench pty_latency [-- --epochs N]`; prints the
-//! distribution and, last, one JSON line.
+//! from the navigator pty; the output period's jitter is how far the intervals between our
+//! GGAs stray from 100 ms. `cargo bench --bench pty_latency [-- --epochs N] [--slam]`; prints
+//! the distribution and, last, one JSON line.
+//!
+//! `--slam`: the whole daemon — the simulator renders `city-loop` live as the camera, the SLAM
+//! and the GPS fusion run, and the epochs follow the scenario's route (its ground truth at 10 Hz),
+//! so each cycle carries the fused estimate.
 
 use navgate::config::Config;
 use navgate::outputs::OutputTarget;
@@ -21,29 +26,42 @@ fn with_cs(body: &str) -> String {
     format!("${body}*{cs:02X}\r\n")
 }
 
-fn epoch(i: u32) -> (String, String) {
+/// `ddmm.mmmmm,H` of a latitude (`deg_digits` 2) or longitude (3).
+fn coord(deg: f64, deg_digits: usize, pos: char, neg: char) -> String {
+    let a = deg.abs();
+    let d = a.floor();
+    let m = (a - d) * 60.0;
+    let h = if deg < 0.0 { neg } else { pos };
+    format!("{:0w$}{m:08.5},{h}", d as u32, w = deg_digits)
+}
+
+/// Epoch `i` (at `i / 10` s after 10:00:00, the scenarios' start) at `(lat, lon)`.
+fn epoch_at(i: u32, lat: f64, lon: f64, speed_mps: f64, course_deg: f64) -> (String, String) {
     let (s, ds) = (i / 10, i % 10);
     let tod = format!(
         "{:02}{:02}{:02}.{}0",
-        12 + s / 3600,
+        10 + s / 3600,
         (s / 60) % 60,
         s % 60,
         ds
     );
-    let lat_min = 7.038 + f64::from(i) * 1e-4;
-    (
-        format!(
-            "{:02}{:02}{:02}.{}0",
-            12 + s / 3600,
-            (s / 60) % 60,
-            s % 60,
-            ds
-        ),
-        with_cs(&format!(
-            "GPGGA,{tod},48{lat_min:08.5},N,01131.00000,E,1,08,0.9,545.4,M,46.9,M,,"
-        )) + &with_cs(&format!(
-            "GPRMC,{tod},A,48{lat_min:08.5},N,01131.00000,E,10.0,84.4,140524,,,A"
-        )),
+    let (la, lo) = (coord(lat, 2, 'N', 'S'), coord(lon, 3, 'E', 'W'));
+    let knots = speed_mps / 0.514_444;
+    let bytes = with_cs(&format!("GPGGA,{tod},{la},{lo},1,08,0.9,545.4,M,46.9,M,,"))
+        + &with_cs(&format!(
+            "GPRMC,{tod},A,{la},{lo},{knots:.2},{course_deg:.1},140524,,,A"
+        ));
+    (tod, bytes)
+}
+
+/// Epoch `i` of a vehicle creeping north at 1.85 m/s from 48.1173° N, 11.5167° E.
+fn epoch(i: u32) -> (String, String) {
+    epoch_at(
+        i,
+        48.1173 + f64::from(i) * 1e-4 / 60.0,
+        11.516_666_7,
+        1.85,
+        0.0,
     )
 }
 
@@ -58,6 +76,8 @@ fn main() {
         .nth(1)
         .and_then(|v| v.parse().ok())
         .unwrap_or(400);
+    let slam = std::env::args().any(|a| a == "--slam");
+    let world = slam.then(|| navgate::cli::sim_world("city-loop").expect("city-loop"));
     let gps = openpty(None, None).expect("gps pty");
     let out = openpty(None, None).expect("out pty");
     let gps_path =
@@ -92,6 +112,32 @@ fn main() {
         camera: None,
         snapshot: Default::default(),
     };
+    let pacing = navgate::sensors::camera::Pacing::now(1.0);
+    let mut io = io;
+    let mut route_at: Option<Box<dyn Fn(f64) -> (f64, f64, f64, f64)>> = None;
+    if let Some((sc, rig, world, seconds)) = world {
+        let o = sc.origin;
+        let ltp = navgate::geo::LocalTangentPlane::new(navgate::geo::Wgs84::new(
+            o.lat_deg, o.lon_deg, o.h_m,
+        ))
+        .expect("origin");
+        let world = Arc::new(world);
+        let w = world.clone();
+        route_at = Some(Box::new(move |t: f64| {
+            let a = navgate::sim::truth::truth_at(&w.route, &ltp, t);
+            let b = navgate::sim::truth::truth_at(&w.route, &ltp, t + 0.1);
+            let (de, dn) = (b.east_m - a.east_m, b.north_m - a.north_m);
+            let course = de.atan2(dn).to_degrees().rem_euclid(360.0);
+            (a.lat_deg, a.lon_deg, de.hypot(dn) / 0.1, course)
+        }));
+        io.camera = Some(navgate::pipeline::CameraInput {
+            source: Box::new(navgate::sensors::sim_camera::SimCamera::new(
+                world, rig, pacing, seconds,
+            )),
+            pacing,
+            name: "simulator city-loop".into(),
+        });
+    }
     let stop = shutdown.clone();
     let runner = std::thread::spawn(move || pipeline::run(&cfg, io, stop, |_| {}));
 
@@ -124,15 +170,26 @@ fn main() {
             }
         }
     });
-    std::thread::sleep(Duration::from_millis(300));
     let mut sent = std::collections::HashMap::new();
-    let start = Instant::now();
+    let start = match route_at {
+        Some(_) => pacing.start,
+        None => {
+            std::thread::sleep(Duration::from_millis(300));
+            Instant::now()
+        }
+    };
     for i in 0..epochs {
         let due = start + Duration::from_millis(u64::from(i) * 100);
         while Instant::now() < due {
             std::thread::sleep(Duration::from_micros(200));
         }
-        let (tod, bytes) = epoch(i);
+        let (tod, bytes) = match &route_at {
+            Some(at) => {
+                let (lat, lon, v, c) = at(f64::from(i) / 10.0);
+                epoch_at(i, lat, lon, v, c)
+            }
+            None => epoch(i),
+        };
         writer.write_all(bytes.as_bytes()).expect("write epoch");
         sent.insert(tod, Instant::now());
     }
@@ -144,11 +201,20 @@ fn main() {
     // when the next one starts); they are reported apart.
     const WARMUP: usize = 3;
     let mut all: Vec<(String, f64)> = Vec::new();
+    let mut arrivals: Vec<Instant> = Vec::new();
     while let Ok((tod, at)) = rx.try_recv() {
+        arrivals.push(at);
         if let Some(t0) = sent.get(&tod) {
             all.push((tod, at.duration_since(*t0).as_secs_f64() * 1e3));
         }
     }
+    // Output period jitter: |interval − 100 ms| between consecutive GGAs after the warm-up.
+    let mut jitter_ms: Vec<f64> = arrivals
+        .windows(2)
+        .skip(WARMUP)
+        .map(|w| (w[1].duration_since(w[0]).as_secs_f64() * 1e3 - 100.0).abs())
+        .collect();
+    jitter_ms.sort_by(f64::total_cmp);
     let warmup: Vec<String> = all
         .iter()
         .take(WARMUP)
@@ -178,8 +244,23 @@ fn main() {
         .collect();
     println!("worst 5 (ms): {}", worst.join(" "));
     println!("latency ms: p50 {p50:.3}  p90 {p90:.3}  p99 {p99:.3}  max {max:.3}");
+    let (j50, j99, jmax) = match jitter_ms.last() {
+        Some(m) => (
+            percentile(&jitter_ms, 0.5),
+            percentile(&jitter_ms, 0.99),
+            *m,
+        ),
+        None => (f64::NAN, f64::NAN, f64::NAN),
+    };
+    println!("output period jitter ms: p50 {j50:.3}  p99 {j99:.3}  max {jmax:.3}");
+    let vision = summary.vision.as_ref().map(|v| {
+        serde_json::json!({"frames": v.slam.frames, "frames_dropped": v.frames_dropped, "fused": v.slam.gps.fused, "kinds": summary.gateway})
+    });
+    if let Some(v) = &vision {
+        println!("with the SLAM: {v}");
+    }
     println!(
         "{}",
-        serde_json::json!({"epochs": epochs, "matched": lat_ms.len(), "p50_ms": p50, "p90_ms": p90, "p99_ms": p99, "max_ms": max})
+        serde_json::json!({"epochs": epochs, "slam": slam, "matched": lat_ms.len(), "p50_ms": p50, "p90_ms": p90, "p99_ms": p99, "max_ms": max, "jitter_p50_ms": j50, "jitter_p99_ms": j99, "jitter_max_ms": jmax, "vision": vision})
     );
 }

@@ -8,45 +8,20 @@
 //! positions equal ours; ours near the ground truth (figures printed); SIGTERM → exit ≤ 2 s
 //! with the summary line.
 
+mod daemon_harness;
 mod gpsd_harness;
 
+use daemon_harness::*;
 use gpsd_harness::*;
-use nix::sys::signal::{kill, Signal};
-use nix::unistd::Pid;
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader, ErrorKind, Read};
 use std::path::Path;
-use std::process::{Command, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Drive time the dataset starts and ends at (the tunnel: no fix 150-174 s).
 const FROM_S: f64 = 110.0;
 const TO_S: f64 = 185.0;
 /// The tunnel's silent receiver, drive seconds.
 const TUNNEL: (f64, f64) = (151.0, 173.0);
-/// UTC of drive time 0 (the scenario's `utc_start`), ms of the day.
-const UTC_START_MS: i64 = 10 * 3_600_000;
-
-/// The receiver's epochs: (drive time, bytes), an epoch starting at each RMC.
-fn epochs(gps: &str) -> Vec<(f64, Vec<u8>)> {
-    let mut out: Vec<(f64, Vec<u8>)> = Vec::new();
-    for line in gps.lines() {
-        if line.starts_with("$GPRMC") {
-            let hms = line.split(',').nth(1).expect("time");
-            let s = hms[0..2].parse::<f64>().expect("h") * 3600.0
-                + hms[2..4].parse::<f64>().expect("m") * 60.0
-                + hms[4..].parse::<f64>().expect("s");
-            out.push((s - UTC_START_MS as f64 / 1000.0, Vec::new()));
-        }
-        if let Some(last) = out.last_mut() {
-            last.1.extend_from_slice(line.as_bytes());
-            last.1.extend_from_slice(b"\r\n");
-        }
-    }
-    out
-}
 
 /// Ground truth: (drive time, lat, lon) per frame.
 fn truth(dir: &Path) -> Vec<(f64, f64, f64)> {
@@ -78,31 +53,14 @@ fn the_daemon_carries_the_navigator_through_the_tunnel() {
     }
     let tmp = TempDir::new("daemon_e2e");
     let data = tmp.0.join("drive");
-    let sim = Command::new(env!("CARGO_BIN_EXE_navgate"))
-        .args(["sim", "--scenario", "city-loop"])
-        .args([
-            "--from",
-            &FROM_S.to_string(),
-            "--seconds",
-            &TO_S.to_string(),
-        ])
-        .arg("--out")
-        .arg(&data)
-        .output()
-        .expect("navgate sim");
-    assert!(
-        sim.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sim.stderr)
-    );
-    let gps_text = std::fs::read_to_string(data.join("gps.nmea")).expect("gps.nmea");
-    let epochs = epochs(&gps_text);
+    render(&data, FROM_S, TO_S);
+    let epochs = epochs(&data);
     assert!(epochs.len() >= 70, "{} epochs", epochs.len());
     let truth = truth(&data);
 
-    // gpsd on the navigator's side of the wire.
+    // gpsd on the navigator's side of the wire, which this test carries.
     let navigator = Pty::open();
-    let mut wire = Pty::open();
+    let wire = Pty::open();
     let (gpsd, client) = (0..3)
         .find_map(|_| {
             let g = start_gpsd(&tmp, &wire.path).ok()?;
@@ -110,108 +68,22 @@ fn the_daemon_carries_the_navigator_through_the_tunnel() {
             Some((g, c))
         })
         .expect("gpsd starts");
-    let receiver = Pty::open();
-
-    let mut child = Command::new(env!("CARGO_BIN_EXE_navgate"))
-        .arg("run")
-        .arg("--gps")
-        .arg(&receiver.path)
-        .arg("--nmea-out")
-        .arg(&navigator.path)
-        .arg("--camera")
-        .arg(format!("dataset:{}", data.display()))
-        .env("NAVGATE_LOG_LEVEL", "info")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("navgate run");
-    let (open_tx, open_rx) = mpsc::channel();
-    let log = Arc::new(Mutex::new(String::new()));
-    let stderr = child.stderr.take().expect("stderr");
-    let log_w = log.clone();
-    let log_thread = std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains("camera open") {
-                let _ = open_tx.send(Instant::now());
-            }
-            let mut l = log_w.lock().expect("log");
-            l.push_str(&line);
-            l.push('\n');
-        }
-    });
-    let started = open_rx
-        .recv_timeout(Duration::from_secs(30))
-        .unwrap_or_else(|_| panic!("no `camera open`: {}", log.lock().expect("log")));
-
-    // The wire: our output to gpsd, and kept.
-    let ours = Arc::new(Mutex::new(String::new()));
-    let stop = Arc::new(AtomicBool::new(false));
-    let (ours_w, stop_w) = (ours.clone(), stop.clone());
-    let mut from_us = navigator.master.try_clone().expect("navigator master");
-    let forwarder = std::thread::spawn(move || {
-        let mut buf = [0u8; 4096];
-        while !stop_w.load(Ordering::Relaxed) {
-            match from_us.read(&mut buf) {
-                Ok(0) => std::thread::sleep(Duration::from_millis(5)),
-                Ok(n) => {
-                    ours_w
-                        .lock()
-                        .expect("ours")
-                        .push_str(&String::from_utf8_lossy(&buf[..n]));
-                    wire.write_all(&buf[..n], Duration::from_secs(2))
-                        .expect("to gpsd");
-                }
-                Err(e) if e.kind() == ErrorKind::WouldBlock => {
-                    std::thread::sleep(Duration::from_millis(5))
-                }
-                Err(e) => panic!("navigator pty: {e}"),
-            }
-        }
-        wire
-    });
-    // The receiver: each epoch at its drive time, dataset time FROM_S being `started`.
-    let mut rx_pty = receiver;
-    for (t, bytes) in &epochs {
-        let due = started + Duration::from_secs_f64((t - FROM_S).max(0.0));
-        if let Some(wait) = due.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
-        }
-        rx_pty
-            .write_all(bytes, Duration::from_secs(2))
-            .expect("receiver pty");
-    }
+    let mut receiver = Pty::open();
+    let daemon = Daemon::start(&receiver.path, &navigator.path, &data);
+    let capture = Capture::start(&navigator, Some(wire));
+    feed(&mut receiver, &epochs, daemon.started, FROM_S, |_| true);
     std::thread::sleep(Duration::from_millis(1500));
-    let term = Instant::now();
-    kill(Pid::from_raw(child.id() as i32), Signal::SIGTERM).expect("SIGTERM");
-    let status = child.wait().expect("wait");
-    let exit_s = term.elapsed().as_secs_f64();
-    let mut stdout = String::new();
-    child
-        .stdout
-        .take()
-        .expect("stdout")
-        .read_to_string(&mut stdout)
-        .expect("stdout");
-    let _ = log_thread.join();
-    std::thread::sleep(Duration::from_millis(300));
-    stop.store(true, Ordering::Relaxed);
-    let _wire = forwarder.join().expect("forwarder");
+    let ended = daemon.stop();
+    let (ours_text, _, _wire) = capture.finish();
     let rx = client.finish();
     let gpsd_log = gpsd.log_tail();
     drop(gpsd);
-    let log = log.lock().expect("log").clone();
-    assert!(status.success(), "navgate run: {status}\n{log}");
+    keep("daemon_e2e", &ours_text, &ended);
+    let exit_s = ended.exit_s;
     assert!(exit_s <= 2.0, "SIGTERM → exit took {exit_s:.2} s");
-    let summary: serde_json::Value =
-        serde_json::from_str(stdout.lines().last().expect("summary line")).expect("JSON");
+    let summary = ended.summary;
 
     // Our cycles: one at least every period from the first fix on.
-    let ours_text = ours.lock().expect("ours").clone();
-    let kept = Path::new(env!("CARGO_TARGET_TMPDIR")).join("daemon_e2e");
-    let _ = std::fs::create_dir_all(&kept);
-    let _ = std::fs::write(kept.join("output.nmea"), &ours_text);
-    let _ = std::fs::write(kept.join("navgate.log"), &log);
-    let _ = std::fs::write(kept.join("summary.json"), &stdout);
     let ours = our_cycles(&ours_text);
     let positioned: Vec<(i64, u8, (f64, f64))> = ours
         .iter()

@@ -11,6 +11,8 @@ mod run;
 mod sd_notify;
 mod sim;
 
+pub use sim::sim_world;
+
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -107,7 +107,7 @@ fn load_photos(dir: &Path) -> Photos {
 /// A scenario's world for live rendering (`camera.source = "sim"`, `navgate demo`): the
 /// scenario, its rig at the scenario's resolution, the world, and the drive's length (the
 /// scenario's `duration_s`, else the route's end).
-pub(super) fn sim_world(
+pub fn sim_world(
     arg: &str,
 ) -> anyhow::Result<(Scenario, StereoRig, crate::sim::world::SimWorld, f64)> {
     let (sc, _, base) = load_scenario(arg)?;

@@ -21,7 +21,8 @@ use crate::time::Timestamp;
 pub struct DegradeConfig {
     /// No frame for this long: the camera is lost (a 30 Hz camera sends one every 33 ms).
     pub camera_timeout_ms: i64,
-    /// No usable fix for this long: GPS is lost (a 1 Hz receiver sends one every 1000 ms).
+    /// No usable fix for this long: GPS is lost (a 1 Hz receiver sends one every 1000 ms; the
+    /// daemon's default, `gps.lost_after_ms`, is 1500).
     pub gps_timeout_ms: i64,
     /// With both lost, the filter's prediction is still reported (`estimated`) this long after
     /// the last source went; then `none`.

@@ -381,7 +381,10 @@ fn live_fixes_queue_in_time_order_and_a_late_one_is_superseded() {
     assert_eq!(g.pending_fixes(), 2);
     assert!(g.fix_due(1.0) && !g.fix_due(0.5));
     // A frame at 1.5 s takes the 1 s fix; one older than it, arriving now, is too late.
-    assert_eq!(g.take_due(1.5).map(|(t, f)| (t, f.en_m.x)), Some((1.0, 1.0)));
+    assert_eq!(
+        g.take_due(1.5).map(|(t, f)| (t, f.en_m.x)),
+        Some((1.0, 1.0))
+    );
     g.push_fix(0.8, m(0.8));
     assert_eq!(g.stats.superseded, 1);
     assert_eq!(g.pending_fixes(), 1);
