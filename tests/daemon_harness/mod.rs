@@ -170,10 +170,13 @@ impl Daemon {
     }
 }
 
+/// Everything sent, each GGA with the moment it was read in full, and the forwarding pty.
+pub type Captured = (String, Vec<(Instant, String)>, Option<Pty>);
+
 /// What the daemon sent the navigator, each GGA with the moment it was read in full.
 pub struct Capture {
     stop: Arc<AtomicBool>,
-    thread: std::thread::JoinHandle<(String, Vec<(Instant, String)>, Option<Pty>)>,
+    thread: std::thread::JoinHandle<Captured>,
 }
 
 impl Capture {
@@ -217,8 +220,8 @@ impl Capture {
         Capture { stop, thread }
     }
 
-    /// Everything sent, each GGA with the moment it arrived, and the forwarding pty.
-    pub fn finish(self) -> (String, Vec<(Instant, String)>, Option<Pty>) {
+    /// What was captured (see [`Captured`]).
+    pub fn finish(self) -> Captured {
         std::thread::sleep(Duration::from_millis(300));
         self.stop.store(true, Ordering::Relaxed);
         self.thread.join().expect("capture thread")
