@@ -65,6 +65,9 @@ fn epoch(i: u32) -> (String, String) {
     )
 }
 
+/// The route's (lat, lon, speed m/s, course °) at a drive time.
+type RouteAt = dyn Fn(f64) -> (f64, f64, f64, f64);
+
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     let i = ((sorted.len() as f64 - 1.0) * p).round() as usize;
     sorted[i.min(sorted.len() - 1)]
@@ -114,7 +117,7 @@ fn main() {
     };
     let pacing = navgate::sensors::camera::Pacing::now(1.0);
     let mut io = io;
-    let mut route_at: Option<Box<dyn Fn(f64) -> (f64, f64, f64, f64)>> = None;
+    let mut route_at: Option<Box<RouteAt>> = None;
     if let Some((sc, rig, world, seconds)) = world {
         let o = sc.origin;
         let ltp = navgate::geo::LocalTangentPlane::new(navgate::geo::Wgs84::new(
