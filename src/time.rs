@@ -45,6 +45,24 @@ impl Timestamp {
     }
 }
 
+/// Lowers the calling thread's scheduling priority by `nice` steps (Linux: a thread's nice
+/// value is its own). The daemon's bulk stages (camera capture, SLAM, MLR) run below the
+/// real-time path GPS reader → core → NMEA writer, so a fix's cycle never waits for a frame.
+/// Raising the nice value needs no privilege; a failure leaves the priority as it was.
+pub fn lower_thread_priority(nice: i32) -> bool {
+    // SAFETY: gettid and setpriority take no pointers; they only read and set the calling
+    // thread's own scheduling attribute.
+    unsafe {
+        let tid = nix::libc::gettid();
+        let current = nix::libc::getpriority(nix::libc::PRIO_PROCESS, tid as nix::libc::id_t);
+        nix::libc::setpriority(
+            nix::libc::PRIO_PROCESS,
+            tid as nix::libc::id_t,
+            (current + nice).min(19),
+        ) == 0
+    }
+}
+
 /// UTC shown to the navigator: the last receiver UTC carried forward on the monotonic clock.
 ///
 /// `utc(t) = utc_gps + (t − t_gps)`, and every value returned is strictly later than the previous

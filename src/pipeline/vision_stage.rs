@@ -17,6 +17,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+/// Nice steps of the SLAM thread below the real-time path (the graph worker's are the same).
+pub const SLAM_NICE: i32 = 5;
+
 /// Frames queued between capture and SLAM.
 const FRAME_QUEUE: usize = 4;
 /// Fixes queued for the SLAM (a minute of a 4 Hz receiver; a full queue means the SLAM thread
@@ -110,6 +113,7 @@ impl VisionStage {
         let slam_thread = std::thread::Builder::new()
             .name("navgate-slam".into())
             .spawn(move || {
+                crate::time::lower_thread_priority(SLAM_NICE);
                 let tick = crossbeam_channel::tick(Duration::from_millis(50));
                 let mut frames_open = true;
                 while !slam_stop.load(Ordering::Relaxed) {

@@ -15,6 +15,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// Nice steps below the real-time path (see [`crate::time::lower_thread_priority`]).
+pub const CAMERA_NICE: i32 = 5;
+
 /// One captured stereo pair.
 #[derive(Debug, Clone)]
 pub struct CameraFrame {
@@ -114,6 +117,7 @@ pub fn spawn_camera(
     let handle = std::thread::Builder::new()
         .name("navgate-camera".into())
         .spawn(move || {
+            crate::time::lower_thread_priority(CAMERA_NICE);
             let mut origin_s: Option<f64> = None;
             while !stop.load(Ordering::Relaxed) {
                 let Some(next) = source.next_frame() else {
