@@ -30,9 +30,11 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run the gateway: receiver → corrected NMEA → navigator, until SIGINT/SIGTERM.
+    /// Run the daemon: receiver (+ camera, SLAM, fusion) → corrected NMEA → navigator, until
+    /// SIGINT/SIGTERM; last line JSON.
     Run(RunArgs),
-    /// Replay a real drive through the gateway into a pty and print the fixes it emits.
+    /// The whole daemon on a simulated drive (camera rendered live, receiver NMEA through a
+    /// pty), corrected NMEA into a pty, a live status line; last line JSON.
     Demo(DemoArgs),
     /// Score a run (trajectory.csv, timing.csv) against a dataset's ground truth; last line JSON.
     Eval(EvalArgs),
