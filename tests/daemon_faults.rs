@@ -14,9 +14,8 @@ mod gpsd_harness;
 use daemon_harness::*;
 use gpsd_harness::*;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, OnceLock};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The rendered drive, 0-62 s, shared by the tests.
 const DRIVE_S: f64 = 62.0;
@@ -160,36 +159,6 @@ fn camera_stalls_degrade_honestly_and_recover() {
     println!(
         "stall: qualities 21-24.5 s {stall1:?}, 33-39 s {predicted:?}, 40.5-41.8 s {none:?}, 43.5-46 s {back:?}"
     );
-}
-
-/// A socat pty pair `gps` ↔ `feed`, stopped with SIGTERM (it removes its links) on drop.
-struct Socat(Child);
-
-impl Socat {
-    fn start(gps: &Path, feed: &Path) -> Socat {
-        let spec = |p: &Path| format!("pty,raw,echo=0,link={}", p.display());
-        let child = Command::new("socat")
-            .args([spec(gps), spec(feed)])
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start socat");
-        let end = Instant::now() + Duration::from_secs(5);
-        while !(gps.exists() && feed.exists()) {
-            assert!(Instant::now() < end, "socat links did not appear");
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        Socat(child)
-    }
-}
-
-impl Drop for Socat {
-    fn drop(&mut self) {
-        let pid = nix::unistd::Pid::from_raw(self.0.id() as i32);
-        let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
-        let _ = self.0.wait();
-    }
 }
 
 #[test]

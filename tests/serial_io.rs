@@ -1,6 +1,9 @@
 //! Serial I/O edge against real ptys, FIFOs, files and socat: GPS reader and navigator output.
 
+mod gpsd_harness;
+
 use crossbeam_channel::{bounded, Receiver};
+use gpsd_harness::Socat;
 use navgate::outputs::{Cycle, NmeaOutput, OutputCounters, OutputError, OutputTarget};
 use navgate::sensors::{spawn_gps_reader, GpsInputSpec, SensorError, SourceEvent, SourceKind};
 use navgate::time::Timestamp;
@@ -12,7 +15,7 @@ use std::io::{Read, Write};
 use std::os::fd::{AsFd, OwnedFd};
 use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::thread;
@@ -520,44 +523,6 @@ fn fifo_reader_notices_its_path_removed() {
     nix::unistd::mkfifo(&path, Mode::from_bits_truncate(0o600)).expect("mkfifo again");
     wait_for(&rx, Duration::from_secs(5), "reopen", |e| *e == OPENED_FIFO);
     stop_and_join(&shutdown, h);
-}
-
-/// A socat pty pair `gps` <-> `feed`, stopped with SIGTERM (so it removes its links) on drop.
-struct Socat(Child);
-
-impl Socat {
-    fn start(gps: &Path, feed: &Path) -> Socat {
-        let spec = |p: &Path| format!("pty,raw,echo=0,link={}", p.display());
-        let child = Command::new("socat")
-            .args(["-d", "-d", &spec(gps), &spec(feed)])
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start socat");
-        let end = Instant::now() + Duration::from_secs(5);
-        while !(gps.exists() && feed.exists()) {
-            assert!(Instant::now() < end, "socat links did not appear");
-            thread::sleep(Duration::from_millis(10));
-        }
-        Socat(child)
-    }
-}
-
-impl Drop for Socat {
-    fn drop(&mut self) {
-        let pid = nix::unistd::Pid::from_raw(self.0.id() as i32);
-        let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
-        let end = Instant::now() + Duration::from_secs(3);
-        while Instant::now() < end {
-            if let Ok(Some(_)) = self.0.try_wait() {
-                return;
-            }
-            thread::sleep(Duration::from_millis(10));
-        }
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }
 
 #[test]

@@ -381,3 +381,43 @@ pub fn our_cycles(output: &str) -> BTreeMap<i64, (u8, Option<(f64, f64)>)> {
     }
     out
 }
+
+// ---------- a pty pair ----------
+
+/// A socat pty pair `gps` <-> `feed`, stopped with SIGTERM (so it removes its links) on drop.
+pub struct Socat(Child);
+
+impl Socat {
+    pub fn start(gps: &Path, feed: &Path) -> Socat {
+        let spec = |p: &Path| format!("pty,raw,echo=0,link={}", p.display());
+        let child = Command::new("socat")
+            .args(["-d", "-d", &spec(gps), &spec(feed)])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start socat");
+        let end = Instant::now() + Duration::from_secs(5);
+        while !(gps.exists() && feed.exists()) {
+            assert!(Instant::now() < end, "socat links did not appear");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        Socat(child)
+    }
+}
+
+impl Drop for Socat {
+    fn drop(&mut self) {
+        let pid = nix::unistd::Pid::from_raw(self.0.id() as i32);
+        let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
+        let end = Instant::now() + Duration::from_secs(3);
+        while Instant::now() < end {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
