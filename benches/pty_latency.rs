@@ -218,6 +218,14 @@ fn main() {
         .map(|w| (w[1].duration_since(w[0]).as_secs_f64() * 1e3 - 100.0).abs())
         .collect();
     jitter_ms.sort_by(f64::total_cmp);
+    // The same for our writes of the epochs (what the output's schedule follows).
+    let mut written: Vec<Instant> = sent.values().copied().collect();
+    written.sort();
+    let mut input_jitter_ms: Vec<f64> = written
+        .windows(2)
+        .map(|w| (w[1].duration_since(w[0]).as_secs_f64() * 1e3 - 100.0).abs())
+        .collect();
+    input_jitter_ms.sort_by(f64::total_cmp);
     let warmup: Vec<String> = all
         .iter()
         .take(WARMUP)
@@ -256,6 +264,11 @@ fn main() {
         None => (f64::NAN, f64::NAN, f64::NAN),
     };
     println!("output period jitter ms: p50 {j50:.3}  p99 {j99:.3}  max {jmax:.3}");
+    let input_max = input_jitter_ms.last().copied().unwrap_or(f64::NAN);
+    println!(
+        "input (epoch writes) jitter ms: p99 {:.3}  max {input_max:.3}",
+        percentile(&input_jitter_ms, 0.99)
+    );
     let vision = summary.vision.as_ref().map(|v| {
         serde_json::json!({"frames": v.slam.frames, "frames_dropped": v.frames_dropped, "fused": v.slam.gps.fused, "kinds": summary.gateway})
     });
@@ -264,6 +277,6 @@ fn main() {
     }
     println!(
         "{}",
-        serde_json::json!({"epochs": epochs, "slam": slam, "matched": lat_ms.len(), "p50_ms": p50, "p90_ms": p90, "p99_ms": p99, "max_ms": max, "jitter_p50_ms": j50, "jitter_p99_ms": j99, "jitter_max_ms": jmax, "vision": vision})
+        serde_json::json!({"epochs": epochs, "slam": slam, "matched": lat_ms.len(), "p50_ms": p50, "p90_ms": p90, "p99_ms": p99, "max_ms": max, "jitter_p50_ms": j50, "jitter_p99_ms": j99, "jitter_max_ms": jmax, "input_jitter_max_ms": input_max, "vision": vision})
     );
 }

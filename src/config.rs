@@ -70,6 +70,8 @@ pub enum CameraSource {
     Dataset,
     /// A scenario rendered live by the simulator.
     Sim,
+    /// V4L2 cameras: `path` = "LEFT,RIGHT" devices, or one side-by-side device.
+    V4l2,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -80,6 +82,8 @@ pub struct CameraConfig {
     pub speed: f64,
     pub lost_after_ms: u32,
     pub predict_max_ms: u32,
+    pub rig: String,
+    pub max_skew_ms: u32,
 }
 
 /// Sentence names accepted in `output.sentences`.
@@ -275,6 +279,20 @@ impl Config {
                 "a dataset directory (source = \"dataset\") or a scenario name or file (source = \"sim\")".into(),
             );
         }
+        if self.camera.source == CameraSource::V4l2 && self.camera.rig.is_empty() {
+            return invalid(
+                "camera.rig",
+                "\"\"".into(),
+                "a rig calibration file (TOML, as config/rigs/) for the V4L2 cameras".into(),
+            );
+        }
+        if !(1..=100).contains(&self.camera.max_skew_ms) {
+            return invalid(
+                "camera.max_skew_ms",
+                self.camera.max_skew_ms.to_string(),
+                "1 to 100".into(),
+            );
+        }
         if !(self.camera.speed.is_finite() && self.camera.speed > 0.0 && self.camera.speed <= 100.0)
         {
             return invalid(
@@ -421,8 +439,8 @@ mod tests {
             m.contains("output.talker") && m.contains("GX") && m.contains("GP"),
             "{m}"
         );
-        let e =
-            Config::load(None, env(&[("NAVGATE_CAMERA_SOURCE", "v4l2")]), &[]).expect_err("camera");
+        let e = Config::load(None, env(&[("NAVGATE_CAMERA_SOURCE", "webcam")]), &[])
+            .expect_err("camera");
         assert!(
             e.to_string().contains("camera.source") && e.to_string().contains("none"),
             "{e}"

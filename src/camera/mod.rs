@@ -22,6 +22,7 @@ mod calib_yaml;
 pub mod distortion;
 pub mod epipolar;
 pub mod projection;
+pub mod stereo_capture;
 #[cfg(test)]
 pub(crate) mod testutil;
 pub mod triangulate;

@@ -64,7 +64,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "PATH")]
     pub nmea_out: Option<String>,
     /// Frames for the SLAM: "none" (pass-through), "dataset:DIR" (a recorded dataset at its
-    /// frame times) or "sim:SCENARIO" (rendered live); sets camera.source and camera.path.
+    /// frame times), "sim:SCENARIO" (rendered live) or "v4l2:LEFT,RIGHT" / "v4l2:SIDE_BY_SIDE"
+    /// (live cameras; needs camera.rig); sets camera.source and camera.path.
     #[arg(long, value_name = "SOURCE")]
     pub camera: Option<String>,
 }

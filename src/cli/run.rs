@@ -43,6 +43,24 @@ pub(super) fn camera_input(cfg: &Config) -> anyhow::Result<Option<CameraInput>> 
                 name: format!("dataset {path}"),
             })
         }
+        CameraSource::V4l2 => {
+            let rig_text = std::fs::read_to_string(&cfg.camera.rig)
+                .with_context(|| format!("camera.rig = {:?}", cfg.camera.rig))?;
+            let rig = crate::camera::rig_from_toml(&rig_text)
+                .with_context(|| format!("camera.rig = {:?}", cfg.camera.rig))?;
+            let devices: Vec<std::path::PathBuf> = path
+                .split(',')
+                .map(|p| std::path::PathBuf::from(p.trim()))
+                .collect();
+            let source =
+                crate::sensors::v4l2::V4l2Stereo::open(&devices, rig, cfg.camera.max_skew_ms)
+                    .with_context(|| format!("camera.path = {path:?}"))?;
+            Some(CameraInput {
+                source: Box::new(source),
+                pacing: Pacing::live(),
+                name: format!("V4L2 {path}"),
+            })
+        }
         CameraSource::Sim => {
             let (_, rig, world, seconds) =
                 super::sim::sim_world(path).with_context(|| format!("camera.path = {path:?}"))?;

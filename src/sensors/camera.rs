@@ -49,6 +49,8 @@ pub struct Pacing {
     pub speed: f64,
     /// A recorded dataset may start late in its drive: its first frame is due at once.
     pub from_first_frame: bool,
+    /// A live camera: frames carry their own capture times and are never held back.
+    pub live: bool,
 }
 
 impl Pacing {
@@ -59,6 +61,15 @@ impl Pacing {
             start_t: Timestamp::now(),
             speed,
             from_first_frame: false,
+            live: false,
+        }
+    }
+
+    /// A live camera's frames, stamped by its driver on our clock.
+    pub fn live() -> Self {
+        Self {
+            live: true,
+            ..Self::now(1.0)
         }
     }
 
@@ -141,7 +152,10 @@ pub fn spawn_camera(
                     true => *origin_s.get_or_insert(t_s),
                     false => 0.0,
                 };
-                let (due, stamp) = pacing.due(t_s - origin);
+                let (due, stamp) = match pacing.live {
+                    true => (Instant::now(), t),
+                    false => pacing.due(t_s - origin),
+                };
                 while !stop.load(Ordering::Relaxed) {
                     let now = Instant::now();
                     if now >= due {

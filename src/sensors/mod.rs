@@ -7,6 +7,7 @@ pub mod dataset;
 pub mod gps_serial;
 pub mod sim_camera;
 pub mod sim_writer;
+pub mod v4l2;
 
 pub use gps_serial::{spawn_gps_reader, Chunk, GpsInputSpec, SourceEvent, SourceKind};
 

@@ -74,6 +74,8 @@ pub enum DatasetLayout {
     Euroc,
     /// Rendered live by the simulator (the daemon's `sim` camera); nothing on disk.
     Simulated,
+    /// A live camera (V4L2); nothing on disk.
+    Live,
 }
 
 /// Errors of the dataset readers; each names the file and, where it applies, the line and field.
@@ -136,7 +138,7 @@ pub fn open_dataset(path: &Path) -> Result<Box<dyn FrameSource>, DatasetError> {
         DatasetLayout::Ours => Box::new(OursSource::open(path)?),
         DatasetLayout::Kitti => Box::new(KittiSource::open(path)?),
         DatasetLayout::Euroc => Box::new(EurocSource::open(path)?),
-        DatasetLayout::Simulated => {
+        DatasetLayout::Simulated | DatasetLayout::Live => {
             return Err(DatasetError::UnknownLayout {
                 path: path.to_path_buf(),
             })
