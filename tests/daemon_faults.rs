@@ -6,7 +6,8 @@
 //! - the navigator reads nothing for 60 s: every frame still reaches the SLAM at the camera's
 //!   rate and the sentences are counted as dropped.
 //!
-//! The three runs take turns (each needs the machine's two cores for the camera and the SLAM).
+//! The runs may overlap: a recorded drive costs a daemon about a tenth of a core (PNG decoding
+//! and the SLAM at 30 frames/s).
 
 mod daemon_harness;
 mod gpsd_harness;
@@ -14,13 +15,11 @@ mod gpsd_harness;
 use daemon_harness::*;
 use gpsd_harness::*;
 use std::path::{Path, PathBuf};
-use std::sync::{Mutex, OnceLock};
+use std::sync::OnceLock;
 use std::time::Duration;
 
 /// The rendered drive, 0-62 s, shared by the tests.
 const DRIVE_S: f64 = 62.0;
-
-static TURN: Mutex<()> = Mutex::new(());
 
 fn drive() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
@@ -105,7 +104,6 @@ fn qualities_in(q: &[(f64, u8)], a: f64, b: f64) -> Vec<u8> {
 
 #[test]
 fn camera_stalls_degrade_honestly_and_recover() {
-    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     let tmp = TempDir::new("faults_stall");
     let data = tmp.0.join("stalled");
     // Stall 1 (20-25 s) with GPS alive; stall 2 (34-42 s) with the receiver silent from 32 s.
@@ -168,7 +166,6 @@ fn fixes_resume_within_a_second_of_the_receiver_returning() {
         println!("SKIPPED: socat not installed");
         return;
     }
-    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     let tmp = TempDir::new("faults_gps");
     let (gps, feed_path) = (tmp.0.join("gps"), tmp.0.join("feed"));
     let data = drive();
@@ -219,7 +216,6 @@ fn fixes_resume_within_a_second_of_the_receiver_returning() {
 
 #[test]
 fn an_unread_navigator_costs_no_frame() {
-    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     let data = drive();
     let epochs = epochs(data);
     let navigator = Pty::open();
