@@ -211,7 +211,11 @@ fn main() {
             all.push((tod, at.duration_since(*t0).as_secs_f64() * 1e3));
         }
     }
-    // Output period jitter: |interval − 100 ms| between consecutive GGAs after the warm-up.
+    // Output period jitter: |interval − 100 ms| between consecutive GGAs after the warm-up,
+    // while the receiver still sends (after its last epoch the schedule waits a quarter period
+    // for the next one, by design).
+    let last_sent = sent.values().max().copied();
+    arrivals.retain(|a| last_sent.is_some_and(|l| *a <= l + Duration::from_millis(10)));
     let mut jitter_ms: Vec<f64> = arrivals
         .windows(2)
         .skip(WARMUP)
