@@ -3,10 +3,8 @@
 //! the two cameras paired by their driver timestamps within `camera.max_skew_ms`
 //! ([`crate::camera::stereo_capture`]); the rig calibration comes from `camera.rig`.
 //!
-//! The ioctls are made directly (no bindgen): the structures below are `#[repr(C)]` copies of
-//! `<linux/videodev2.h>` whose sizes are checked at compile time against the header's (104,
-//! 208, 20 and 88 bytes on 64-bit Linux), and the request codes against the header's values in
-//! the tests.
+//! The ioctls are made directly (no bindgen) on the `#[repr(C)]` copies of
+//! `<linux/videodev2.h>` in `v4l2_sys.rs`.
 
 use super::dataset::{DatasetError, DatasetLayout, FrameSource, GpsLog, GroundTruth, StereoFrame};
 use crate::camera::stereo_capture::{split_side_by_side, yuyv_to_gray, StereoPairer};
@@ -18,125 +16,16 @@ use std::os::fd::{AsFd, AsRawFd, OwnedFd};
 use std::path::{Path, PathBuf};
 use std::ptr::NonNull;
 
-const BUF_TYPE_VIDEO_CAPTURE: u32 = 1;
-const MEMORY_MMAP: u32 = 1;
-const FIELD_NONE: u32 = 1;
-const CAP_VIDEO_CAPTURE: u32 = 0x1;
-const CAP_STREAMING: u32 = 0x0400_0000;
-const CAP_DEVICE_CAPS: u32 = 0x8000_0000;
-const BUF_FLAG_TIMESTAMP_MASK: u32 = 0xe000;
-const BUF_FLAG_TIMESTAMP_MONOTONIC: u32 = 0x2000;
-pub const PIX_FMT_GREY: u32 = u32::from_le_bytes(*b"GREY");
-pub const PIX_FMT_YUYV: u32 = u32::from_le_bytes(*b"YUYV");
 /// Buffers per device (one being filled, one being read, two queued).
 const BUFFERS: u32 = 4;
 /// A device silent this long is reported (the camera thread sees an error, the daemon a lost
 /// camera).
 const FRAME_TIMEOUT_MS: u16 = 1000;
 
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct Capability {
-    driver: [u8; 16],
-    card: [u8; 32],
-    bus_info: [u8; 32],
-    version: u32,
-    capabilities: u32,
-    device_caps: u32,
-    reserved: [u32; 3],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct PixFormat {
-    width: u32,
-    height: u32,
-    pixelformat: u32,
-    field: u32,
-    bytesperline: u32,
-    sizeimage: u32,
-    colorspace: u32,
-    priv_: u32,
-    flags: u32,
-    ycbcr_enc: u32,
-    quantization: u32,
-    xfer_func: u32,
-}
-
-#[repr(C)]
-#[derive(Clone, Copy)]
-union FormatUnion {
-    pix: PixFormat,
-    raw: [u64; 25],
-}
-
-#[repr(C)]
-struct Format {
-    type_: u32,
-    fmt: FormatUnion,
-}
-
-#[repr(C)]
-struct RequestBuffers {
-    count: u32,
-    type_: u32,
-    memory: u32,
-    capabilities: u32,
-    flags: u8,
-    reserved: [u8; 3],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct Timeval {
-    sec: i64,
-    usec: i64,
-}
-
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct Timecode {
-    type_: u32,
-    flags: u32,
-    frames: u8,
-    seconds: u8,
-    minutes: u8,
-    hours: u8,
-    userbits: [u8; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct Buffer {
-    index: u32,
-    type_: u32,
-    bytesused: u32,
-    flags: u32,
-    field: u32,
-    timestamp: Timeval,
-    timecode: Timecode,
-    sequence: u32,
-    memory: u32,
-    /// The union `m`: for MMAP, `offset` in its low 32 bits.
-    m: u64,
-    length: u32,
-    reserved2: u32,
-    request_fd: u32,
-}
-
-const _: () = assert!(std::mem::size_of::<Capability>() == 104);
-const _: () = assert!(std::mem::size_of::<Format>() == 208);
-const _: () = assert!(std::mem::size_of::<RequestBuffers>() == 20);
-const _: () = assert!(std::mem::size_of::<Buffer>() == 88);
-
-nix::ioctl_read!(vidioc_querycap, b'V', 0, Capability);
-nix::ioctl_readwrite!(vidioc_s_fmt, b'V', 5, Format);
-nix::ioctl_readwrite!(vidioc_reqbufs, b'V', 8, RequestBuffers);
-nix::ioctl_readwrite!(vidioc_querybuf, b'V', 9, Buffer);
-nix::ioctl_readwrite!(vidioc_qbuf, b'V', 15, Buffer);
-nix::ioctl_readwrite!(vidioc_dqbuf, b'V', 17, Buffer);
-nix::ioctl_write_ptr!(vidioc_streamon, b'V', 18, i32);
-nix::ioctl_write_ptr!(vidioc_streamoff, b'V', 19, i32);
+#[path = "v4l2_sys.rs"]
+mod sys;
+use sys::*;
+pub use sys::{PIX_FMT_GREY, PIX_FMT_YUYV};
 
 #[derive(Debug, thiserror::Error)]
 pub enum V4l2Error {
@@ -518,46 +407,6 @@ impl FrameSource for V4l2Stereo {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn request_codes_are_the_headers() {
-        // <linux/videodev2.h> on x86-64 / aarch64, printed by a C program on this machine.
-        use nix::{request_code_read, request_code_readwrite, request_code_write};
-        use std::mem::size_of;
-        assert_eq!(
-            request_code_read!(b'V', 0, size_of::<Capability>()) as u64,
-            0x8068_5600
-        );
-        assert_eq!(
-            request_code_readwrite!(b'V', 5, size_of::<Format>()) as u64,
-            0xc0d0_5605
-        );
-        assert_eq!(
-            request_code_readwrite!(b'V', 8, size_of::<RequestBuffers>()) as u64,
-            0xc014_5608
-        );
-        assert_eq!(
-            request_code_readwrite!(b'V', 9, size_of::<Buffer>()) as u64,
-            0xc058_5609
-        );
-        assert_eq!(
-            request_code_readwrite!(b'V', 15, size_of::<Buffer>()) as u64,
-            0xc058_560f
-        );
-        assert_eq!(
-            request_code_readwrite!(b'V', 17, size_of::<Buffer>()) as u64,
-            0xc058_5611
-        );
-        assert_eq!(
-            request_code_write!(b'V', 18, size_of::<i32>()) as u64,
-            0x4004_5612
-        );
-        assert_eq!((PIX_FMT_GREY, PIX_FMT_YUYV), (0x5945_5247, 0x5659_5559));
-        assert_eq!(std::mem::offset_of!(Buffer, timestamp), 24);
-        assert_eq!(std::mem::offset_of!(Buffer, m), 64);
-        assert_eq!(std::mem::offset_of!(Buffer, length), 72);
-        assert_eq!(std::mem::offset_of!(Format, fmt), 8);
-    }
 
     #[test]
     fn a_missing_device_and_a_non_v4l2_file_are_named() {
