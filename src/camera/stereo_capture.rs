@@ -37,21 +37,13 @@ impl<T> StereoPairer<T> {
 
     /// A left frame captured at `t`; the pairs it completes, in time order.
     pub fn push_left(&mut self, t: Timestamp, frame: T) -> Vec<(Timestamp, T, T)> {
-        self.left.push_back((t, frame));
-        if self.left.len() > MAX_WAITING {
-            self.left.pop_front();
-            self.dropped_left += 1;
-        }
+        enqueue(&mut self.left, &mut self.dropped_left, t, frame);
         self.pair()
     }
 
     /// A right frame captured at `t`; the pairs it completes, in time order.
     pub fn push_right(&mut self, t: Timestamp, frame: T) -> Vec<(Timestamp, T, T)> {
-        self.right.push_back((t, frame));
-        if self.right.len() > MAX_WAITING {
-            self.right.pop_front();
-            self.dropped_right += 1;
-        }
+        enqueue(&mut self.right, &mut self.dropped_right, t, frame);
         self.pair()
     }
 
@@ -74,6 +66,15 @@ impl<T> StereoPairer<T> {
             }
         }
         out
+    }
+}
+
+/// Appends a frame to one side's queue; past [`MAX_WAITING`] the oldest goes, counted.
+fn enqueue<T>(queue: &mut VecDeque<(Timestamp, T)>, dropped: &mut u64, t: Timestamp, frame: T) {
+    queue.push_back((t, frame));
+    if queue.len() > MAX_WAITING {
+        queue.pop_front();
+        *dropped += 1;
     }
 }
 

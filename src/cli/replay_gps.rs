@@ -102,10 +102,9 @@ pub fn fused_row(
     gps: &GpsFusion,
     ltp: &LocalTangentPlane,
 ) -> TrajectoryRow {
-    let Some(enu_from_world) = gps.enu_from_world() else {
+    let Some(p) = gps.enu_from_vehicle(world_from_vehicle) else {
         return TrajectoryRow::empty(t_s);
     };
-    let p = enu_from_world.compose(world_from_vehicle);
     let g = ltp.wgs84_from_enu(Enu::new(p.x, p.z, 0.0));
     TrajectoryRow {
         t_s,

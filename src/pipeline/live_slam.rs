@@ -156,8 +156,10 @@ impl LiveSlam {
         let frame = frame?;
         let g = self.high.gps.as_ref()?;
         self.stats.gps = g.stats;
-        let (enu_from_world, ltp) = (g.enu_from_world()?, self.ltp.as_ref()?);
-        let p = enu_from_world.compose(&frame.world_from_vehicle);
+        let (p, ltp) = (
+            g.enu_from_vehicle(&frame.world_from_vehicle)?,
+            self.ltp.as_ref()?,
+        );
         let geo = ltp.wgs84_from_enu(Enu::new(p.x, p.z, 0.0));
         let scale = self.high.front.odometry_scale();
         let node_pose = self.high.front.world_from_node()[frame.node];

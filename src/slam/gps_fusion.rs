@@ -13,7 +13,7 @@
 //!   from the fixed node 0), so the high level's MLR balances fixes, odometry and loops, and a
 //!   long outage's segment is corrected when the fixes return;
 //! - a fix the gate refuses restarts the position only when the vision is what is wrong
-//!   ([`refusal`]): a multipath jump is refused for as long as it lasts.
+//!   (`gps_refusal.rs`): a multipath jump is refused for as long as it lasts.
 //!
 //! Frames: the graph's `world` is the first camera's ground plane (`Pose2` `x`, `z`, `θ`);
 //! `enu_from_world` places it in the local tangent plane (`x` east, `z` north) once the fixes
@@ -150,6 +150,11 @@ impl GpsFusion {
     /// The tangent-plane pose of the graph's world frame, once aligned.
     pub fn enu_from_world(&self) -> Option<Pose2> {
         self.enu_from_world
+    }
+
+    /// `enu_from_vehicle = enu_from_world ∘ world_from_vehicle` (east = `x`, north = `z`).
+    pub fn enu_from_vehicle(&self, world_from_vehicle: &Pose2) -> Option<Pose2> {
+        Some(self.enu_from_world?.compose(world_from_vehicle))
     }
 
     /// Whether a fix was fused within `fused_within_s` before `t_s`.

@@ -154,10 +154,10 @@ fn drive_in(seconds: f64, faults: Faults, cfg: GpsConfig) -> Drive {
 /// Error of the fused estimate in the tangent plane at the last frame, and the vision-only
 /// error there (the odometry chained, 3 % short, through the fitted alignment).
 fn final_error_m(d: &Drive) -> f64 {
-    let enu = d.fusion.enu_from_world().expect("aligned");
     let (_, truth, est) = d.frames.last().expect("frames");
     let t = ENU_FROM_WORLD.compose(truth).translation();
-    (enu.compose(est).translation() - t).norm()
+    let e = d.fusion.enu_from_vehicle(est).expect("aligned");
+    (e.translation() - t).norm()
 }
 
 #[test]
