@@ -42,7 +42,6 @@ pub mod pipeline;
 pub mod rng;
 pub mod sensors;
 pub mod sim;
-/// Stereo visual SLAM (thesis ch. 4): the per-sub-map EKF.
 pub mod slam;
 pub mod time;
 pub mod vision;

@@ -10,7 +10,8 @@
 //! - `mod.rs`: [`CameraIntrinsics`], [`StereoRig`], [`CameraError`].
 //! - [`distortion`]: Brown-Conrady `k1 k2 p1 p2`, its Jacobian and inverse.
 //! - [`projection`]: projection Jacobians (eq. 4.31, 4.36-4.43), undistorted pixels.
-//! - [`triangulate`]: linear least-squares triangulation and its Jacobian (eq. 4.75-4.108).
+//! - [`triangulate`](mod@triangulate): linear least-squares triangulation and its Jacobian
+//!   (eq. 4.75-4.108).
 //! - [`epipolar`]: `E`, `F`, epipolar lines and depth-limited search curves (eq. 4.65-4.70).
 //! - [`calib_formats`]: rig TOML, OpenCV stereo YAML, KITTI `calib.txt`, EuRoC `sensor.yaml`.
 

@@ -224,7 +224,7 @@ impl V4l2Device {
         b
     }
 
-    /// The next frame (waits up to [`FRAME_TIMEOUT_MS`]): grey image and capture time.
+    /// The next frame (waits up to `FRAME_TIMEOUT_MS`, 1 s): grey image and capture time.
     pub fn capture(&mut self) -> Result<(Timestamp, GrayImage), V4l2Error> {
         let mut fds = [PollFd::new(self.fd.as_fd(), PollFlags::POLLIN)];
         match poll(&mut fds, PollTimeout::from(FRAME_TIMEOUT_MS)) {

@@ -55,7 +55,7 @@ pub struct LocalEstimate {
     pub submap_from_vehicle: Isometry3<f64>,
     /// Covariance of `(x, z, yaw)` of the vehicle in the sub-map frame (m², m·rad, rad²).
     pub pose_covariance_planar: Matrix3<f64>,
-    /// Yaw about the vertical axis, radians (see [`yaw_rad`]).
+    /// Yaw about the vertical axis, radians (see [`yaw_rad`](super::state::yaw_rad)).
     pub yaw_rad: f64,
     pub speed_mps: f64,
     pub landmarks: Vec<LandmarkView>,
