@@ -131,6 +131,14 @@ fn navigator_output(nmea_out: Option<&str>, baud: u32) -> anyhow::Result<(Output
     Ok((OutputTarget::Fd(out_pty.master), shown))
 }
 
+/// Tells where the corrected NMEA goes (`out_desc` from [`navigator_output`]) and how to read it.
+fn announce_output(out_desc: &str) -> anyhow::Result<()> {
+    let path = out_desc.split(' ').next().unwrap_or("");
+    println!("corrected NMEA on {out_desc}  (try: gpsd -N -n {path} or cat it)");
+    std::io::stdout().flush()?;
+    Ok(())
+}
+
 /// Writes each `(dataset time, bytes)` into `master` when `pacing` says it is due, then stops
 /// the pipeline (after a moment for the last cycles).
 fn spawn_feeder(
@@ -196,11 +204,7 @@ fn demo_scenario(args: DemoArgs) -> anyhow::Result<ExitCode> {
         track.outage_seconds(),
         args.speed
     );
-    println!(
-        "corrected NMEA on {out_desc}  (try: gpsd -N -n {} or cat it)",
-        out_desc.split(' ').next().unwrap_or("")
-    );
-    std::io::stdout().flush()?;
+    announce_output(&out_desc)?;
     let pacing = Pacing::now(args.speed);
     let camera = SimCamera::new(std::sync::Arc::new(world), rig, pacing, seconds);
     let feeder = spawn_feeder(
@@ -311,11 +315,7 @@ fn demo_log(args: DemoArgs) -> anyhow::Result<ExitCode> {
         epochs.len(),
         args.speed
     );
-    println!(
-        "corrected NMEA on {out_desc}  (try: gpsd -N -n {} or cat it)",
-        out_desc.split(' ').next().unwrap_or("")
-    );
-    std::io::stdout().flush()?;
+    announce_output(&out_desc)?;
 
     let feeder_shutdown = shutdown.clone();
     let speed = args.speed;
