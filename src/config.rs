@@ -251,13 +251,6 @@ impl Config {
                 "a number of metres in (0, 1000)".into(),
             );
         }
-        if !(100..=60_000).contains(&self.output.fix_timeout_ms) {
-            return invalid(
-                "output.fix_timeout_ms",
-                self.output.fix_timeout_ms.to_string(),
-                "100 to 60000".into(),
-            );
-        }
         if self.output.sentences.is_empty() {
             return invalid(
                 "output.sentences",
@@ -286,13 +279,6 @@ impl Config {
                 "a rig calibration file (TOML, as config/rigs/) for the V4L2 cameras".into(),
             );
         }
-        if !(1..=100).contains(&self.camera.max_skew_ms) {
-            return invalid(
-                "camera.max_skew_ms",
-                self.camera.max_skew_ms.to_string(),
-                "1 to 100".into(),
-            );
-        }
         if !(self.camera.speed.is_finite() && self.camera.speed > 0.0 && self.camera.speed <= 100.0)
         {
             return invalid(
@@ -301,20 +287,31 @@ impl Config {
                 "a factor in (0, 100]".into(),
             );
         }
-        for (key, v) in [
-            ("camera.lost_after_ms", self.camera.lost_after_ms),
-            ("gps.lost_after_ms", self.gps.lost_after_ms),
-        ] {
-            if !(50..=60_000).contains(&v) {
-                return invalid(key, v.to_string(), "50 to 60000".into());
-            }
-        }
-        if self.camera.predict_max_ms > 60_000 {
-            return invalid(
+        for (key, v, lo, hi) in [
+            (
+                "output.fix_timeout_ms",
+                self.output.fix_timeout_ms,
+                100,
+                60_000,
+            ),
+            ("camera.max_skew_ms", self.camera.max_skew_ms, 1, 100),
+            (
+                "camera.lost_after_ms",
+                self.camera.lost_after_ms,
+                50,
+                60_000,
+            ),
+            ("gps.lost_after_ms", self.gps.lost_after_ms, 50, 60_000),
+            (
                 "camera.predict_max_ms",
-                self.camera.predict_max_ms.to_string(),
-                "0 to 60000".into(),
-            );
+                self.camera.predict_max_ms,
+                0,
+                60_000,
+            ),
+        ] {
+            if !(lo..=hi).contains(&v) {
+                return invalid(key, v.to_string(), format!("{lo} to {hi}"));
+            }
         }
         if self.output.path.is_empty() {
             return invalid(
