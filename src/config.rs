@@ -55,6 +55,8 @@ pub struct Config {
 pub struct GpsConfig {
     pub path: PathBuf,
     pub baud: u32,
+    /// Accept sentences without `*hh` from any receiver; without it, only from one that has
+    /// sent no checksum at all ([`crate::nmea::Framer`]).
     pub allow_missing_checksum: bool,
     pub uere_m: f64,
     pub lost_after_ms: u32,

@@ -50,6 +50,81 @@ fn nmea_check_counts_and_ends_with_json() {
     );
 }
 
+/// `--show-bad` lists each rejected line as `FILE:LINE: REASON: DETAIL: TEXT` before its file's
+/// counts, and the JSON totals break the rejections down by reason.
+#[test]
+fn nmea_check_show_bad_lists_rejected_lines_with_line_numbers() {
+    let dir = tempdir("show-bad");
+    let log = dir.join("bad.nmea");
+    let rmc = "GPRMC,120000.00,A,4807.03800,N,01131.00000,E,10.0,84.4,140524,,,A";
+    let text = [
+        "# a comment line, skipped\r\n".to_string(),
+        with_cs("GPGGA,120000.00,4807.03800,N,01131.00000,E,1,08,0.9,545.4,M,46.9,M,,"),
+        "$GPGGA,120001.00,4807.03800,N,01131.00000,E,1,08,0.9,545.4,M,46.9,M,,*00\r\n".into(),
+        with_cs("PGRME,15.0,M,45.0,M,25.0,M"),
+        with_cs("GPGSA,A,9,,,,,,,,,,,,,,,"),
+        format!("$GPRMC,12{}", with_cs(rmc)),
+        with_cs(rmc),
+    ]
+    .concat();
+    std::fs::write(&log, text).expect("write");
+    let run = |show: bool| {
+        let mut cmd = Command::new(BIN);
+        cmd.args(["nmea", "check"]);
+        if show {
+            cmd.arg("--show-bad");
+        }
+        let out = cmd.arg(&log).output().expect("run");
+        assert!(out.status.success(), "{out:?}");
+        out.stdout
+    };
+    let stdout = run(true);
+    let out = String::from_utf8_lossy(&stdout);
+    let lines: Vec<&str> = out.lines().collect();
+    let f = log.display();
+    let want = [
+        format!("{f}:3: checksum: checksum mismatch: $GPGGA,120001.00,"),
+        format!("{f}:4: unsupported: proprietary sentence: $PGRME,15.0,M,45.0,M,25.0,M*"),
+        format!("{f}:5: field: GSA fix mode is not 1, 2 or 3: $GPGSA,A,9,"),
+        format!("{f}:6: framing: line cut by a new start character: $GPRMC,12"),
+    ];
+    assert_eq!(
+        lines.len(),
+        want.len() + 2,
+        "bad lines, the file's counts, JSON: {out}"
+    );
+    for (got, want) in lines.iter().zip(&want) {
+        assert!(
+            got.starts_with(want.as_str()),
+            "{got:?} should start with {want:?}"
+        );
+    }
+    assert!(
+        lines[4].starts_with(&format!("{f}: sentences 7 ok 3 bad 4")),
+        "{out}"
+    );
+    let j = last_json(&stdout);
+    for (reason, n) in [
+        ("framing", 1),
+        ("checksum", 1),
+        ("field", 1),
+        ("unsupported", 1),
+    ] {
+        assert_eq!(j[reason], n, "{reason}: {j}");
+    }
+    assert_eq!(
+        (j["sentences"].as_u64(), j["ok"].as_u64(), j["bad"].as_u64()),
+        (Some(7), Some(3), Some(4))
+    );
+    let quiet = run(false);
+    assert_eq!(
+        String::from_utf8_lossy(&quiet).lines().count(),
+        2,
+        "no bad lines without the flag"
+    );
+    assert_eq!(last_json(&quiet), j);
+}
+
 #[test]
 fn nmea_check_unreadable_file_exits_1_but_still_reports() {
     let out = Command::new(BIN)

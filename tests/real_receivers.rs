@@ -222,6 +222,7 @@ fn fixes_agree_with_gpsd() {
     let mut total = gpsd::Tally::default();
     let mut regressions = Vec::new();
     let mut stale = Vec::new();
+    let mut files_with_tpvs = 0;
     println!(
         "{:<36} {:>5} {:>6} {:>8} {:>5} {:>8} {:>8}",
         "file", "TPVs", "agree", "position", "time", "rollover", "reviewed"
@@ -254,6 +255,7 @@ fn fixes_agree_with_gpsd() {
         if t.tpvs == 0 {
             continue;
         }
+        files_with_tpvs += 1;
         println!(
             "{:<36} {:>5} {:>6} {:>8} {:>5} {:>8} {:>8}",
             file, t.tpvs, t.agree, t.position, t.time, t.rollover, allowed_total
@@ -266,10 +268,11 @@ fn fixes_agree_with_gpsd() {
     let pct = |n: u64| 100.0 * n as f64 / total.tpvs.max(1) as f64;
     let strict = pct(total.agree);
     let modulo_rollover = pct(total.agree + total.rollover);
+    // The one line to quote (the disagreements doc carries these figures).
     println!(
-        "TOTAL: {} TPVs with position: {} agree exactly ({strict:.2} %); {} more differ only by \
-         gpsd's 1024-week rollover ({modulo_rollover:.2} % agree modulo the rollover); \
-         {} position, {} time disagreements",
+        "TOTAL: {} TPVs with position in {files_with_tpvs} files: {} agree exactly \
+         ({strict:.2} %); {} more differ only by gpsd's 1024-week rollover \
+         ({modulo_rollover:.2} % agree modulo the rollover); {} position, {} time disagreements",
         total.tpvs, total.agree, total.rollover, total.position, total.time
     );
     println!("rollover files: {}", total.rollover_files.join(", "));

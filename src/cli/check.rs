@@ -1,37 +1,49 @@
-//! `navgate nmea check FILE...`: per-file counts, then one JSON line.
+//! `navgate nmea check [--show-bad] FILE...`: per-file counts (after the file's rejected lines
+//! with `--show-bad`), then one JSON line.
 
-use crate::nmea::{Decoder, FixAccumulator, NmeaStats};
+use crate::nmea::{BadSentence, Decoder, FixAccumulator, NmeaStats, Sentence};
 use crate::time::Timestamp;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Counts of one stream: the decoder's, plus epochs and valid fixes.
-pub fn check_bytes(bytes: &[u8], allow_missing_checksum: bool) -> (NmeaStats, u64) {
+/// Counts of one stream: the decoder's, plus epochs and valid fixes. `on_bad` gets every
+/// rejected line with its 1-based line number. The stream is fed one `\n`-ended line at a time
+/// (the framer's output does not depend on the chunking), so a rejection is numbered by the line
+/// whose bytes completed it; lines ended by a lone `\r` share the number of their `\n` line.
+pub fn check_bytes(
+    bytes: &[u8],
+    allow_missing_checksum: bool,
+    mut on_bad: impl FnMut(usize, &BadSentence),
+) -> (NmeaStats, u64) {
     let mut dec = Decoder::new(allow_missing_checksum);
     let mut acc = FixAccumulator::new();
     let mut fixes = Vec::new();
-    let mut valid = 0u64;
-    dec.push(bytes, |r| {
-        if let Ok(s) = r {
-            acc.push(&s, Timestamp::default(), &mut fixes);
-        }
-    });
-    dec.finish(|r| {
-        if let Ok(s) = r {
-            acc.push(&s, Timestamp::default(), &mut fixes);
-        }
-    });
+    let mut on = |line: usize, r: Result<Sentence, BadSentence>| match r {
+        Ok(s) => acc.push(&s, Timestamp::default(), &mut fixes),
+        Err(bad) => on_bad(line, &bad),
+    };
+    let mut lines = 0;
+    for (i, chunk) in bytes.split_inclusive(|&b| b == b'\n').enumerate() {
+        lines = i + 1;
+        dec.push(chunk, |r| on(lines, r));
+    }
+    dec.finish(|r| on(lines.max(1), r));
     fixes.extend(acc.flush());
-    valid += fixes.iter().filter(|f| f.valid).count() as u64;
     let stats = NmeaStats {
-        fixes: valid,
+        fixes: fixes.iter().filter(|f| f.valid).count() as u64,
         ..dec.stats
     };
     (stats, acc.stats.epochs)
 }
 
-pub(super) fn check(files: &[PathBuf], allow_missing_checksum: bool) -> anyhow::Result<ExitCode> {
+/// `show_bad`: every rejected line goes to stdout as `FILE:LINE: REASON: DETAIL: TEXT` before
+/// its file's counts, so a rejection can be looked up in the log.
+pub(super) fn check(
+    files: &[PathBuf],
+    allow_missing_checksum: bool,
+    show_bad: bool,
+) -> anyhow::Result<ExitCode> {
     let mut total = NmeaStats::default();
     let mut read = 0u64;
     let mut unreadable = 0u64;
@@ -47,7 +59,21 @@ pub(super) fn check(files: &[PathBuf], allow_missing_checksum: bool) -> anyhow::
             }
         };
         read += 1;
-        let (s, epochs) = check_bytes(&bytes, allow_missing_checksum);
+        let mut bad_lines = Vec::new();
+        let (s, epochs) = check_bytes(&bytes, allow_missing_checksum, |line, bad| {
+            if show_bad {
+                bad_lines.push(format!(
+                    "{}:{line}: {}: {}: {}",
+                    path.display(),
+                    bad.reason.as_str(),
+                    bad.detail,
+                    bad.text
+                ));
+            }
+        });
+        for l in &bad_lines {
+            writeln!(out, "{l}")?;
+        }
         writeln!(
             out,
             "{}: sentences {} ok {} bad {} (framing {}, checksum {}, field {}, unsupported {}) epochs {} fixes {}",
@@ -69,6 +95,10 @@ pub(super) fn check(files: &[PathBuf], allow_missing_checksum: bool) -> anyhow::
         "sentences": total.sentences,
         "ok": total.ok,
         "bad": total.bad(),
+        "framing": total.framing,
+        "checksum": total.checksum,
+        "field": total.field,
+        "unsupported": total.unsupported,
         "fixes": total.fixes,
     });
     writeln!(out, "{json}")?;

@@ -220,9 +220,14 @@ pub enum NmeaCommand {
         /// Log files (raw NMEA; bytes outside `$`/`!` lines, such as `#` comments, are skipped).
         #[arg(required = true, value_name = "FILE")]
         files: Vec<PathBuf>,
-        /// Accept sentences without a checksum.
+        /// Accept sentences without a checksum from any receiver (without it: only from a
+        /// receiver that sends none at all).
         #[arg(long)]
         allow_missing_checksum: bool,
+        /// Print every rejected line before its file's counts, as
+        /// `FILE:LINE: REASON: DETAIL: TEXT` (LINE 1-based, counted in `\n`).
+        #[arg(long)]
+        show_bad: bool,
     },
 }
 
@@ -242,8 +247,9 @@ pub fn main() -> ExitCode {
                 NmeaCommand::Check {
                     files,
                     allow_missing_checksum,
+                    show_bad,
                 },
-        } => check::check(&files, allow_missing_checksum),
+        } => check::check(&files, allow_missing_checksum, show_bad),
     };
     match result {
         Ok(code) => code,

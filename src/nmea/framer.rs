@@ -50,11 +50,15 @@ pub struct FramerStats {
     pub garbage_bytes: u64,
 }
 
-/// Incremental framer. `allow_missing_checksum`: accept lines without `*hh` (some old
-/// receivers); wrong checksums are always rejected.
+/// Incremental framer. Wrong checksums are always rejected. A line without `*hh` is accepted
+/// with `allow_missing_checksum`, and otherwise only while the stream has shown no checksum at
+/// all: some old receivers never send one (gpsd accepts them too), but once a receiver has sent
+/// `*hh`, a line without it is cut short or corrupt.
 #[derive(Debug)]
 pub struct Framer {
     allow_missing_checksum: bool,
+    /// A line with a `*` checksum field has been seen on this stream.
+    checksums_seen: bool,
     state: State,
     line: Vec<u8>,
     header: [u8; 4],
@@ -66,6 +70,7 @@ impl Framer {
     pub fn new(allow_missing_checksum: bool) -> Self {
         Self {
             allow_missing_checksum,
+            checksums_seen: false,
             state: State::Idle,
             line: Vec::with_capacity(128),
             header: [0; 4],
@@ -210,7 +215,7 @@ impl Framer {
         }
     }
 
-    fn finish_line(&self, line: &[u8]) -> Result<RawSentence, BadSentence> {
+    fn finish_line(&mut self, line: &[u8]) -> Result<RawSentence, BadSentence> {
         let lossy = || String::from_utf8_lossy(line).into_owned();
         if line.len() < 6 {
             return Err(BadSentence::new(
@@ -220,6 +225,7 @@ impl Framer {
             ));
         }
         let star = line.iter().rposition(|&c| c == b'*');
+        self.checksums_seen |= star.is_some();
         let (body, checksum_present) = match star {
             Some(i) if i + 3 == line.len() => {
                 let body = &line[1..i];
@@ -246,11 +252,11 @@ impl Framer {
                     lossy(),
                 ));
             }
-            None if self.allow_missing_checksum => (&line[1..], false),
+            None if self.allow_missing_checksum || !self.checksums_seen => (&line[1..], false),
             None => {
                 return Err(BadSentence::new(
                     BadReason::Checksum,
-                    "missing checksum",
+                    "missing checksum (this receiver sends checksums)",
                     lossy(),
                 ))
             }
@@ -359,6 +365,21 @@ mod tests {
             Some(BadReason::Checksum)
         );
         assert!(got[2].is_ok());
+    }
+
+    #[test]
+    fn a_receiver_that_never_sends_checksums_is_read_and_one_that_does_is_held_to_them() {
+        // hp58534a.log: no sentence has a checksum.
+        let mut f = Framer::new(false);
+        let missing = GGA.trim_end_matches("*7D");
+        let got = collect(&mut f, format!("{missing}\r\n{missing}\r\n").as_bytes());
+        assert!(got.iter().all(Result::is_ok), "{got:?}");
+        let got = collect(&mut f, format!("{GGA}\r\n{missing}\r\n").as_bytes());
+        assert!(got[0].is_ok());
+        assert_eq!(
+            got[1].as_ref().err().map(|e| e.reason),
+            Some(BadReason::Checksum)
+        );
     }
 
     #[test]

@@ -9,6 +9,7 @@ pub mod emit;
 pub mod fix;
 pub mod framer;
 pub mod parse;
+mod repair;
 
 pub use emit::{EmitConfig, FixKind, NmeaVersion, OutputFix, OutputSigma, SentenceSet, Talker};
 pub use fix::{FixAccumulator, FixQuality, GpsFix, GstSigma};

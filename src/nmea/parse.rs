@@ -3,10 +3,12 @@
 //! GGA, RMC, GLL, VTG, GST, ZDA and GNS are decoded with the `nmea` crate (0.8); GSA and GSV
 //! with the small field parsers below, because the crate rejects talkers it does not map to a
 //! constellation (and we only need counts, DOPs and PRNs from them). Any two-letter talker is
-//! accepted (GP, GN, GL, GA, GB, BD, GQ, QZ, GI, …).
+//! accepted (GP, GN, GL, GA, GB, BD, GQ, QZ, GI, …). A sentence the crate rejects (or places
+//! off the globe) in a form receivers really send, and gpsd decodes, is rewritten by the `repair`
+//! module and decoded again.
 
-use super::checksum::{hex_pair, xor_checksum};
 use super::framer::RawSentence;
+use super::repair::repaired;
 use super::{BadReason, BadSentence};
 use nmea::sentences::{GgaData, GllData, GnsData, GstData, RmcData, VtgData, ZdaData};
 
@@ -131,8 +133,8 @@ pub fn parse_sentence(raw: RawSentence) -> Result<Sentence, BadSentence> {
         SentenceKind::Gsa => parse_gsa(fields).map(Body::Gsa),
         SentenceKind::Gsv => parse_gsv(fields).map(Body::Gsv),
         _ => crate_parse(&raw.text, kind)
-            .or_else(|e| repaired(body, kind).unwrap_or(Err(e)))
-            .and_then(check_position),
+            .and_then(check_position)
+            .or_else(|e| repaired(body, kind).unwrap_or(Err(e))),
     };
     match parsed {
         Ok(body) => Ok(Sentence {
@@ -145,7 +147,7 @@ pub fn parse_sentence(raw: RawSentence) -> Result<Sentence, BadSentence> {
     }
 }
 
-fn crate_parse(text: &str, kind: SentenceKind) -> Result<Body, &'static str> {
+pub(super) fn crate_parse(text: &str, kind: SentenceKind) -> Result<Body, &'static str> {
     use nmea::ParseResult as P;
     if text.len() > nmea::SENTENCE_MAX_LEN {
         return Err("longer than the 102 characters the decoder accepts");
@@ -163,40 +165,6 @@ fn crate_parse(text: &str, kind: SentenceKind) -> Result<Body, &'static str> {
         (Err(nmea::Error::ParameterLength { .. }), _) => Err("a field is too long"),
         (Err(_), _) => Err("rejected by the sentence decoder"),
     }
-}
-
-/// Old and vendor forms the crate rejects (all seen in gpsd's real-receiver captures), rewritten
-/// to the form it parses; `None` if no rule applies:
-/// - GLL without NMEA 2.3's mode field (Garmin, Magellan, pre-2001 receivers): empty mode added;
-/// - ZDA with a `+hh` local zone (SiRF, Garmin): the `+` is dropped;
-/// - GGA with an empty quality field (Typhoon MyGuide 3100): parsed with no quality
-///   (`fix_type: None`, which the accumulator treats as no fix);
-/// - GNS with one mode letter per constellation (NMEA 4.x `ANNA`; the crate takes two): the
-///   first letter other than `N` (no fix), or `N`.
-fn repaired(body: &str, kind: SentenceKind) -> Option<Result<Body, &'static str>> {
-    let mut f: Vec<&str> = body.split(',').collect();
-    let best_mode: String;
-    let empty_quality = kind == SentenceKind::Gga && f.get(6) == Some(&"");
-    match kind {
-        SentenceKind::Gll if f.len() == 7 => f.push(""),
-        SentenceKind::Zda if f.len() == 7 && f[5].starts_with('+') => f[5] = &f[5][1..],
-        SentenceKind::Gga if empty_quality => f[6] = "0",
-        SentenceKind::Gns if f.get(6).is_some_and(|m| m.len() > 2) => {
-            best_mode = f[6].chars().find(|&c| c != 'N').unwrap_or('N').to_string();
-            f[6] = &best_mode;
-        }
-        _ => return None,
-    }
-    let body = f.join(",");
-    let [h, l] = hex_pair(xor_checksum(body.as_bytes()));
-    let text = format!("${body}*{}{}", h as char, l as char);
-    Some(crate_parse(&text, kind).map(|b| match b {
-        Body::Gga(mut d) if empty_quality => {
-            d.fix_type = None;
-            Body::Gga(d)
-        }
-        b => b,
-    }))
 }
 
 /// A field Rust's `f64` parser (and so the decoding crate) would take as a number although no
@@ -219,7 +187,7 @@ fn is_float_syntax_not_nmea(field: &str) -> bool {
 
 /// Rejects positions off the globe: the crate takes any minutes (`4860.5`, `48e9`, `nan`), and
 /// an impossible latitude would reach the navigator as a valid fix.
-fn check_position(body: Body) -> Result<Body, &'static str> {
+pub(super) fn check_position(body: Body) -> Result<Body, &'static str> {
     let (lat, lon) = match &body {
         Body::Gga(d) => (d.latitude, d.longitude),
         Body::Rmc(d) => (d.lat, d.lon),
@@ -313,7 +281,6 @@ fn parse_gsv(fields: &str) -> Result<Gsv, &'static str> {
 mod tests {
     use super::*;
     use crate::nmea::Framer;
-    use nmea::sentences::FixType;
 
     fn one(line: &str) -> Result<Sentence, BadSentence> {
         let mut f = Framer::new(true);
@@ -383,40 +350,6 @@ mod tests {
             );
             assert_eq!(one(&gga).expect(&gga).kind, SentenceKind::Gga);
         }
-    }
-
-    #[test]
-    fn repairs_forms_real_receivers_send() {
-        let gll = one("$GPGLL,3348.452,N,11821.142,W,142214,A*3B").expect("GLL, no mode");
-        let Body::Gll(d) = gll.body else {
-            panic!("{gll:?}")
-        };
-        assert!(d.valid && d.faa_mode.is_none());
-        assert!((d.latitude.unwrap_or(0.0) - (33.0 + 48.452 / 60.0)).abs() < 1e-12);
-        assert_eq!(d.fix_time, chrono::NaiveTime::from_hms_opt(14, 22, 14));
-        let zda = one("$GPZDA,222449,25,10,2010,+00,00*6D").expect("ZDA, +hh zone");
-        let Body::Zda(d) = zda.body else {
-            panic!("{zda:?}")
-        };
-        assert_eq!((d.day, d.month, d.year), (Some(25), Some(10), Some(2010)));
-        let gga = "$GPGGA,105027.80,5612.9956,N,00306.6983,W,,3,2.506,160.002,M,,M,,*6D";
-        let Body::Gga(d) = one(gga).expect("GGA, empty quality").body else {
-            panic!("{gga}")
-        };
-        assert_eq!((d.fix_type, d.fix_satellites), (None, Some(3)));
-        assert!(d.latitude.is_some());
-        let gns = "$GNGNS,053232.438,3114.8789,N,12135.2442,E,ANNA,07,1.2,153.8,8.3,,0000*5F";
-        let Body::Gns(d) = one(gns).expect("GNS, 4 mode letters").body else {
-            panic!("{gns}")
-        };
-        assert_eq!(FixType::from(d.faa_modes), FixType::Gps);
-        let none = "$GNGNS,053229.438,,,,,NNNN,00,,,0.0,,0000*63";
-        let Body::Gns(d) = one(none).expect("GNS, no fix").body else {
-            panic!("{none}")
-        };
-        assert_eq!(FixType::from(d.faa_modes), FixType::Invalid);
-        // The rules do not widen anything else: a GLL with a wrong status still fails.
-        assert!(one("$GPGLL,3348.452,N,11821.142,W,142214,X").is_err());
     }
 
     #[test]
