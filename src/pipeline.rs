@@ -154,8 +154,10 @@ pub fn run(
         return Err(PipelineError::FileWithCamera(io.gps.clone()));
     }
     let (output, writer) = NmeaOutput::spawn(io.output, counters.clone(), writer_stop.clone())?;
-    let date_hint = Some(chrono::Utc::now().date_naive());
-    let mut core = GatewayCore::new(cfg.gateway(), date_hint);
+    // The system date dates only the epochs of a receiver that has sent no date (and is logged
+    // when it does); an appliance without an RTC may boot in 1970.
+    let system_date = Some(chrono::Utc::now().date_naive());
+    let mut core = GatewayCore::new(cfg.gateway(), system_date);
 
     let heartbeat = io.heartbeat.clone();
     beat(&heartbeat);
@@ -186,6 +188,7 @@ pub fn run(
                 }
             },
         );
+        log_clock_events(&mut core);
         on_event(PipelineEvent::SourceEnded);
         let summary = finish(core, output, writer, counters, writer_stop, None);
         return Ok(summary);
@@ -249,6 +252,7 @@ pub fn run(
                     tracing::debug!(reason = bad.reason.as_str(), detail = bad.detail, text = %bad.text, "bad sentence skipped");
                 }
                 core.tick(Timestamp::now(), &mut cycles);
+                log_clock_events(&mut core);
                 side.after_bytes(&mut core);
                 for c in cycles.drain(..) {
                     output.send(Cycle { t: c.t, sentences: c.sentences.clone() });
@@ -279,6 +283,13 @@ pub fn run(
                 std::io::Error::other("core thread panicked"),
             ))
         }
+    }
+}
+
+/// The output timeline's changes, each logged once (a receiver time jump, the system date).
+fn log_clock_events(core: &mut GatewayCore) {
+    for e in core.take_clock_events() {
+        tracing::warn!(kind = ?e.kind, "output time: {e}");
     }
 }
 

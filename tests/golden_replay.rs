@@ -119,8 +119,20 @@ fn transcripts_show_valid_fixes_and_advancing_time() {
         .filter(|s| !s.is_empty())
         .collect();
     assert!(times.len() > 10);
-    assert!(
-        times.windows(2).all(|w| w[1] > w[0]),
-        "GGA time must advance: {times:?}"
+    // The log is sessions concatenated: its time steps back once (15:25:08 → 14:33:06). The
+    // output follows the receiver's time, so it goes back exactly there and advances elsewhere.
+    let input: Vec<String> = t
+        .lines()
+        .filter_map(|l| l.strip_prefix("< $GPGGA,"))
+        .filter_map(|l| l.split(',').next().map(str::to_string))
+        .filter(|s| !s.is_empty())
+        .collect();
+    let back = |v: &[String]| v.windows(2).filter(|w| w[1] <= w[0]).count();
+    assert_eq!(back(&input), 1, "{input:?}");
+    assert_eq!(
+        back(&times),
+        1,
+        "GGA time must advance but where the receiver's went back: {times:?}"
     );
+    assert!(times.contains(&"143306.00".to_string()), "{times:?}");
 }

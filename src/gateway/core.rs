@@ -24,11 +24,12 @@ pub struct GatewayCore {
 pub const EPOCH_IDLE_NS: i64 = 300_000_000;
 
 impl GatewayCore {
-    pub fn new(cfg: GatewayConfig, date_hint: Option<NaiveDate>) -> Self {
+    /// `system_date`: see [`Gateway::new`].
+    pub fn new(cfg: GatewayConfig, system_date: Option<NaiveDate>) -> Self {
         Self {
             decoder: Decoder::new(cfg.allow_missing_checksum),
             epochs: FixAccumulator::new(),
-            gateway: Gateway::new(cfg, date_hint),
+            gateway: Gateway::new(cfg, system_date),
             fixes: Vec::new(),
             last_bad: None,
             kept: None,
@@ -74,6 +75,11 @@ impl GatewayCore {
         });
         self.fixes.extend(self.epochs.flush());
         self.emit_fixes(t, out);
+    }
+
+    /// The output clock's timeline changes since the last call ([`Gateway::take_clock_events`]).
+    pub fn take_clock_events(&mut self) -> Vec<crate::time::ClockEvent> {
+        self.gateway.take_clock_events()
     }
 
     /// When [`GatewayCore::tick`] next has work.

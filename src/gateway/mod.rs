@@ -4,8 +4,9 @@
 //! cycle of our sentences; between epochs a cycle is due at most `1.25 / rate_hz` after the last
 //! one, repeating the latest fix while it is younger than `fix_timeout_ms`, then `none`
 //! (quality 0 / RMC V) so the navigator shows the outage. Nothing is extrapolated: position
-//! estimates during outages come from the SLAM levels. Output UTC always advances
-//! ([`OutputClock`]).
+//! estimates during outages come from the SLAM levels. A cycle that carries a receiver epoch
+//! has that epoch's UTC and date; the cycles between carry it on the monotonic clock; a receiver
+//! time off its cadence is held until confirmed ([`OutputClock`], dates by [`epoch_time`]).
 //!
 //! With a camera ([`Gateway::enable_vision`]) the same schedule carries the SLAM's latest
 //! [`Estimate`] instead, chosen by the [`Degradation`] mode at each cycle: `fused`/`vision` →
@@ -16,6 +17,7 @@
 
 mod core;
 pub mod degrade;
+mod epoch_time;
 pub mod estimate;
 mod replay;
 
@@ -25,8 +27,9 @@ pub use estimate::{estimate_fix, Estimate};
 pub use replay::{replay, ReplayEvent};
 
 use crate::nmea::{EmitConfig, FixKind, FixQuality, GpsFix, OutputFix, OutputSigma};
-use crate::time::{OutputClock, Timestamp};
-use chrono::NaiveDate;
+use crate::time::{ClockEvent, JumpPolicy, OutputClock, Timestamp};
+use chrono::{NaiveDate, NaiveDateTime};
+use epoch_time::EpochDates;
 
 /// Options of the output policy (from the `[output]` and `[gps]` config sections).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,6 +64,13 @@ pub struct GatewayStats {
     pub none: u64,
     /// Receiver epochs not emitted because they came faster than the output rate.
     pub decimated: u64,
+    /// Receiver epochs off their own cadence (a time jump), held epochs, and re-anchors on
+    /// a receiver's new time ([`crate::time::ClockStats`]).
+    pub time_jumps: u64,
+    pub time_held: u64,
+    pub time_reanchored: u64,
+    /// Late epochs stamped just after a cycle that had already passed their time.
+    pub time_restamped: u64,
 }
 
 /// Fix kind for a receiver epoch re-emitted as it is.
@@ -96,12 +106,14 @@ pub struct Gateway {
     cfg: GatewayConfig,
     clock: OutputClock,
     latest: Option<GpsFix>,
+    /// The UTC the latest epoch's cycle carries ([`OutputClock::on_epoch`]).
+    latest_utc: Option<NaiveDateTime>,
     latest_unsent: bool,
     last_emit: Option<Timestamp>,
     last_fix_emit: Option<Timestamp>,
     last_fix_slot: Option<i64>,
     receiver_interval_ns: Option<i64>,
-    date_hint: Option<NaiveDate>,
+    dates: EpochDates,
     vision: Option<VisionSide>,
     pub stats: GatewayStats,
 }
@@ -125,18 +137,20 @@ impl VisionSide {
 }
 
 impl Gateway {
-    /// `date_hint`: the date to use for receivers that never send one (GGA only).
-    pub fn new(cfg: GatewayConfig, date_hint: Option<NaiveDate>) -> Self {
+    /// `system_date`: the appliance's date, used only for receivers that have sent no date
+    /// (GGA only, no ZDA) until they send one ([`epoch_time`]).
+    pub fn new(cfg: GatewayConfig, system_date: Option<NaiveDate>) -> Self {
         Self {
             cfg,
-            clock: OutputClock::new(10),
+            clock: OutputClock::new(10, JumpPolicy::Confirm),
             latest: None,
+            latest_utc: None,
             latest_unsent: false,
             last_emit: None,
             last_fix_emit: None,
             last_fix_slot: None,
             receiver_interval_ns: None,
-            date_hint,
+            dates: EpochDates::new(system_date),
             vision: None,
             stats: GatewayStats::default(),
         }
@@ -177,6 +191,18 @@ impl Gateway {
             .unwrap_or_default()
     }
 
+    /// How the output clock treats a receiver time off its cadence: [`JumpPolicy::Confirm`] on
+    /// live input (the default), [`JumpPolicy::Believe`] on a recording's fake clock.
+    pub fn set_jump_policy(&mut self, policy: JumpPolicy) {
+        self.clock.set_policy(policy);
+    }
+
+    /// The output timeline's changes since the last call (system date in use, receiver time
+    /// jumps held, confirmed or ignored), in order, for the log.
+    pub fn take_clock_events(&mut self) -> Vec<ClockEvent> {
+        self.clock.take_events()
+    }
+
     /// Re-evaluates the mode at `t` (a source may have timed out).
     pub fn update_mode(&mut self, t: Timestamp) {
         if let Some(v) = &mut self.vision {
@@ -188,20 +214,30 @@ impl Gateway {
         1_000_000_000 / i64::from(self.cfg.rate_hz.max(1))
     }
 
-    /// When the next cycle is due if no fix arrives first: one period after the last cycle, or up
-    /// to a quarter period later when the receiver's next epoch is expected by then (so a tick
-    /// does not go out just before the fix it would duplicate).
+    /// When the next cycle is due if no fix arrives first: one period `p` after the last cycle;
+    /// but when that falls from a quarter period before the receiver's next epoch is expected to
+    /// `grace` after it, `grace` after the epoch is expected, so a tick neither duplicates the fix
+    /// just before it nor overtakes the time of an epoch that is a little late.
+    /// `grace = max(p/4, min(interval/4, 250 ms))`: a quarter of the receiver's interval, bounded
+    /// to what serial lines jitter, and never less than the old quarter period.
     pub fn next_deadline(&self) -> Option<Timestamp> {
         let last = self.last_emit?;
         let p = self.period_ns();
         let base = last.add_ns(p);
         let expected = match (&self.latest, self.receiver_interval_ns) {
-            (Some(f), Some(i)) if !self.latest_unsent => Some(f.t.add_ns(i)),
+            (Some(f), Some(i)) if !self.latest_unsent => Some((f.t.add_ns(i), i)),
             _ => None,
         };
         Some(match expected {
-            Some(e) if e >= base.add_ns(-p / 4) && e <= base.add_ns(p / 4) => base.add_ns(p / 4),
-            _ => base,
+            Some((e, i)) => {
+                let grace = (p / 4).max((i / 4).min(250_000_000));
+                if e >= base.add_ns(-grace) && e <= base.add_ns(p / 4) {
+                    e.add_ns(grace).max(base)
+                } else {
+                    base
+                }
+            }
+            None => base,
         })
     }
 
@@ -218,11 +254,11 @@ impl Gateway {
     /// A receiver epoch completed at `now`: emitted at once, unless the previous fix cycle is
     /// less than ¾ period old (a receiver faster than the output rate), then on the next tick.
     pub fn on_fix(&mut self, fix: GpsFix, now: Timestamp) -> Option<OutputCycle> {
-        if let Some(tod) = fix.time_of_day {
-            if let Some(date) = fix.date.or(self.date_hint) {
-                self.clock.observe(date.and_time(tod), fix.t);
-            }
-        }
+        let measured = passthrough_kind(&fix) == FixKind::Gps;
+        self.latest_utc = self
+            .dates
+            .utc_of(&fix, measured)
+            .map(|(utc, trust)| self.clock.on_epoch(utc, trust, fix.t));
         if let Some(prev) = &self.latest {
             let dt = fix.t.since_ns(prev.t);
             if dt > 0 {
@@ -276,9 +312,9 @@ impl Gateway {
             .as_ref()
             .filter(|f| t.since_ns(f.t) <= timeout_ns);
         // A fresh epoch goes out with its own UTC; other cycles carry it on the monotonic clock.
-        let utc = match usable.filter(|_| fresh) {
-            Some(f) => self.clock.utc_at(f.t),
-            None => self.clock.utc_at(t),
+        let utc = match (usable.filter(|_| fresh), self.latest_utc) {
+            (Some(_), Some(epoch_utc)) => Some(self.clock.stamp(epoch_utc)),
+            _ => self.clock.utc_at(t),
         };
         if fresh {
             self.last_fix_emit = Some(t);
@@ -334,6 +370,11 @@ impl Gateway {
         self.latest_unsent = false;
         self.last_emit = Some(t);
         self.stats.cycles += 1;
+        let c = self.clock.stats;
+        self.stats.time_jumps = c.jumps;
+        self.stats.time_held = c.held;
+        self.stats.time_reanchored = c.reanchored;
+        self.stats.time_restamped = c.restamped;
         match out.kind {
             FixKind::Gps => self.stats.gps += 1,
             FixKind::Fused => self.stats.fused += 1,

@@ -1,7 +1,7 @@
 //! Recorded receiver streams through [`GatewayCore`] on a fake clock (golden tests, file input).
 
 use super::{GatewayCore, OutputCycle};
-use crate::time::Timestamp;
+use crate::time::{JumpPolicy, Timestamp};
 
 /// What a replay produced, in order.
 #[derive(Debug)]
@@ -17,7 +17,9 @@ pub const TICK_NS: i64 = 10_000_000;
 
 /// Feeds `bytes` line by line as if they came over a serial line at `baud` (8N1: 10 bits per
 /// byte, `t = bytes · 10 / baud`), with ticks every 10 ms of fake time, then ends the stream and
-/// runs the clock on for `tail_ns`. Returns the fake time at the end.
+/// runs the clock on for `tail_ns`. Returns the fake time at the end. A fake clock is no
+/// evidence against the receiver's time, so every epoch re-anchors the output clock
+/// ([`JumpPolicy::Believe`]): each cycle of an epoch carries the time the recording gives it.
 pub fn replay(
     core: &mut GatewayCore,
     t0: Timestamp,
@@ -26,6 +28,7 @@ pub fn replay(
     tail_ns: i64,
     mut on: impl FnMut(ReplayEvent<'_>),
 ) -> Timestamp {
+    core.gateway.set_jump_policy(JumpPolicy::Believe);
     let ns_per_byte = 10_000_000_000 / i64::from(baud.max(1));
     let mut cycles = Vec::new();
     let mut t = t0;

@@ -201,3 +201,94 @@ fn gga_only_receiver_uses_the_date_hint() {
         .iter()
         .any(|s| s.starts_with("$GPRMC") && s.contains(",121226,")));
 }
+
+use chrono::Timelike;
+
+fn receiver_utc(sec: u32) -> chrono::NaiveDateTime {
+    NaiveDate::from_ymd_opt(2024, 5, 14)
+        .and_then(|d| d.and_hms_opt(12, 0, sec))
+        .expect("valid time")
+}
+
+#[test]
+fn fix_cycles_carry_the_receivers_time_and_date_whatever_the_system_date() {
+    let systems = [
+        NaiveDate::from_ymd_opt(1970, 1, 1),
+        NaiveDate::from_ymd_opt(2041, 6, 1),
+        None,
+    ];
+    for system in systems {
+        let mut core = GatewayCore::new(cfg(1), system);
+        let mut out = Vec::new();
+        // The stream starts on a GGA whose RMC was lost: the first epoch has no date.
+        let gga = epoch(0, 1)
+            .lines()
+            .next()
+            .map(|l| format!("{l}\n"))
+            .expect("GGA");
+        core.push_bytes(Timestamp::from_ms(50), gga.as_bytes(), &mut out);
+        out.extend(run(
+            &mut core,
+            &(1..10).map(|s| (s, 1)).collect::<Vec<_>>(),
+            10,
+        ));
+        // The epochs' cycles (whole seconds; the repeats between them are at .25 s).
+        let fixes: Vec<_> = out
+            .iter()
+            .filter(|c| c.fix.kind == FixKind::Gps)
+            .filter(|c| c.fix.utc.is_some_and(|u| u.nanosecond() == 0))
+            .collect();
+        // Without a system date, the two epochs before the first RMC have no UTC at all.
+        let want = if system.is_some() { 10 } else { 8 };
+        assert_eq!(fixes.len(), want, "{system:?}: {} fix cycles", fixes.len());
+        // Epoch 1 closes on its GGA too (the closer learnt from epoch 0), before any RMC was
+        // seen: its time is the receiver's, its date the system's. From epoch 2 on, the
+        // receiver's date.
+        for c in fixes.iter().filter(|c| c.t.as_ns() > 1_000_000_000) {
+            let sec = (c.t.as_ns() / 1_000_000_000) as u32;
+            let utc = c.fix.utc.expect("time");
+            assert_eq!(
+                utc.time(),
+                receiver_utc(sec).time(),
+                "{system:?} at {:?}",
+                c.t
+            );
+            let rmc = c
+                .sentences
+                .iter()
+                .find(|s| s.starts_with("$GPRMC"))
+                .expect("RMC");
+            assert!(rmc.contains(&format!("1200{sec:02}.00,A,")), "{rmc}");
+            if sec >= 2 {
+                assert_eq!(utc, receiver_utc(sec), "{system:?} at {:?}", c.t);
+                assert!(rmc.contains(",140524,"), "{rmc}");
+            }
+        }
+        let events = core.take_clock_events();
+        assert_eq!(
+            events.len(),
+            usize::from(system.is_some()) * 2,
+            "{events:?}"
+        );
+    }
+}
+
+#[test]
+fn cycles_between_epochs_carry_the_last_epoch_on_the_monotonic_clock() {
+    let mut core = GatewayCore::new(cfg(5), NaiveDate::from_ymd_opt(2026, 1, 1));
+    let out = run(&mut core, &(0..10).map(|s| (s, 1)).collect::<Vec<_>>(), 10);
+    let times: Vec<_> = out.iter().filter_map(|c| c.fix.utc).collect();
+    assert!(times.windows(2).all(|w| w[1] > w[0]), "{times:?}");
+    for c in out.iter().filter(|c| c.t.as_ns() > 1_100_000_000) {
+        let ms_after_arrival = (c.t.as_ns() / 1_000_000 - 50).rem_euclid(1000);
+        let sec = ((c.t.as_ns() / 1_000_000 - 50) / 1000) as u32;
+        let want = receiver_utc(sec) + chrono::Duration::milliseconds(ms_after_arrival);
+        assert_eq!(
+            c.fix.utc,
+            Some(want),
+            "cycle at {:?} ({:?})",
+            c.t,
+            c.fix.kind
+        );
+    }
+}

@@ -176,17 +176,23 @@ fn push_coord(s: &mut String, deg: f64, deg_digits: usize, pos: char, neg: char)
     );
 }
 
+/// `hhmmss.ss`, or `hhmmss.sss` when the time has a millisecond the centiseconds do not show
+/// (a receiver's epoch time keeps its precision; our own cycle times are on 10 ms). Truncated,
+/// never rounded up, so the order of times is kept. A leap second (chrono's nanosecond
+/// ≥ 10⁹ on second 59) prints as second 60: `235960.00`.
 fn push_time(s: &mut String, utc: Option<NaiveDateTime>) {
     if let Some(t) = utc {
-        let cs = t.nanosecond() / 10_000_000;
-        let _ = write!(
-            s,
-            "{:02}{:02}{:02}.{:02}",
-            t.hour(),
-            t.minute(),
-            t.second(),
-            cs.min(99)
-        );
+        let (sec, ns) = match t.nanosecond() {
+            ns if ns >= 1_000_000_000 => (60, ns - 1_000_000_000),
+            ns => (t.second(), ns),
+        };
+        let ms = (ns / 1_000_000).min(999);
+        let _ = write!(s, "{:02}{:02}{sec:02}.", t.hour(), t.minute());
+        let _ = if ms % 10 == 0 {
+            write!(s, "{:02}", ms / 10)
+        } else {
+            write!(s, "{ms:03}")
+        };
     }
 }
 

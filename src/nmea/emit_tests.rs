@@ -252,3 +252,25 @@ fn absurd_values_are_left_empty_and_every_sentence_still_parses() {
     let rmc = out.iter().find(|l| l.starts_with("$GPRMC")).expect("rmc");
     assert!(rmc.contains(",W,,,"), "no speed, no course: {rmc}");
 }
+
+#[test]
+fn receiver_times_keep_their_millisecond_and_a_leap_second_prints_as_60() {
+    let c = cfg(NmeaVersion::V23);
+    let day = NaiveDate::from_ymd_opt(2016, 12, 31).expect("date");
+    let cases = [
+        (day.and_hms_milli_opt(12, 34, 56, 780), "123456.78"),
+        (day.and_hms_milli_opt(12, 34, 56, 123), "123456.123"),
+        (day.and_hms_milli_opt(23, 59, 59, 1500), "235960.50"),
+        (day.and_hms_milli_opt(23, 59, 59, 1000), "235960.00"),
+    ];
+    for (utc, text) in cases {
+        let f = OutputFix {
+            utc,
+            ..fix(FixKind::Gps, 48.1, 11.5)
+        };
+        let (lines, back) = round_trip(&c, &f);
+        let gga = lines.iter().find(|l| l.starts_with("$GPGGA")).expect("GGA");
+        assert!(gga.starts_with(&format!("$GPGGA,{text},")), "{gga}");
+        assert_eq!(back.utc(), utc, "{gga}");
+    }
+}

@@ -9,7 +9,7 @@
 
 use super::parse::{Body, Sentence, SentenceKind};
 use crate::time::Timestamp;
-use chrono::{Duration, NaiveDate, NaiveDateTime, NaiveTime, Timelike};
+use chrono::{NaiveDate, NaiveDateTime, NaiveTime, Timelike};
 use nmea::sentences::rmc::RmcStatusOfFix;
 use nmea::sentences::{FaaMode, FixType};
 
@@ -294,9 +294,7 @@ impl FixAccumulator {
                 .or_else(|| e.zda.map(|z| nearest_date(z, tod)))
                 .or_else(|| {
                     let (d, last_tod) = self.last_date?;
-                    // A time of day far below the last one means midnight passed.
-                    let rolled = tod < last_tod && (last_tod - tod) > Duration::hours(12);
-                    Some(if rolled { d.succ_opt().unwrap_or(d) } else { d })
+                    Some(crate::time::carry_date(d, last_tod, tod))
                 });
         }
     }
