@@ -57,13 +57,21 @@ impl GatewayCore {
         self.emit_fixes(t, out);
     }
 
-    /// Clock tick at `t`: closes an idle epoch, then emits a cycle if one is due.
+    /// Clock tick at `t`: closes an idle epoch, then emits a cycle if one is due — but not while
+    /// a receiver epoch with a time is arriving (for at most [`EPOCH_IDLE_NS`]): its own cycle
+    /// follows when it closes, and a tick now would carry a time past the epoch's.
     pub fn tick(&mut self, t: Timestamp, out: &mut Vec<OutputCycle>) {
         if let Some(f) = self.epochs.flush_if_idle(t, EPOCH_IDLE_NS) {
             self.fixes.push(f);
             self.emit_fixes(t, out);
         }
-        out.extend(self.gateway.on_tick(t));
+        let arriving = self
+            .epochs
+            .arriving_since()
+            .is_some_and(|since| t.since_ns(since) <= EPOCH_IDLE_NS);
+        if !arriving {
+            out.extend(self.gateway.on_tick(t));
+        }
     }
 
     /// End of the input stream: the pending line and epoch are processed.

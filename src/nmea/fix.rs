@@ -138,6 +138,8 @@ type Key = ([u8; 2], SentenceKind);
 #[derive(Debug)]
 struct Epoch {
     fix: GpsFix,
+    /// Monotonic arrival of its first sentence.
+    started: Timestamp,
     invalid: bool,
     gga_quality: Option<FixQuality>,
     other_quality: Option<FixQuality>,
@@ -150,6 +152,7 @@ impl Epoch {
     fn new(t: Timestamp) -> Self {
         Self {
             fix: GpsFix::empty(t),
+            started: t,
             invalid: false,
             gga_quality: None,
             other_quality: None,
@@ -217,6 +220,9 @@ impl FixAccumulator {
             self.closer = None;
             return;
         }
+        if self.cur.is_none() && self.trailing_zda(s) {
+            return;
+        }
         let epoch = self.cur.get_or_insert_with(|| Epoch::new(t));
         epoch.fix.t = t;
         apply(epoch, s);
@@ -235,6 +241,28 @@ impl FixAccumulator {
         if has_time && gsv_group_done && self.closer == Some((key, n)) {
             out.extend(self.complete());
         }
+    }
+
+    /// A ZDA with the time of the epoch just closed, after its closer (Hemisphere receivers
+    /// send one every other epoch, after the VTG that ends the others): it dates that epoch and
+    /// the next ones, and starts no epoch of its own (which would be an epoch without a fix).
+    fn trailing_zda(&mut self, s: &Sentence) -> bool {
+        let (Body::Zda(d), Some(last_tod)) = (&s.body, self.last_emitted_tod) else {
+            return false;
+        };
+        let (Some(tod), Some(day), Some(month), Some(year)) = (d.utc_time, d.day, d.month, d.year)
+        else {
+            return false;
+        };
+        if tod != last_tod {
+            return false;
+        }
+        if let Some(date) =
+            NaiveDate::from_ymd_opt(i32::from(year), u32::from(month), u32::from(day))
+        {
+            self.last_date = Some((date, last_tod));
+        }
+        true
     }
 
     /// Ends the epoch in progress (end of stream, or the receiver went quiet).
@@ -264,6 +292,15 @@ impl FixAccumulator {
         } else {
             None
         }
+    }
+
+    /// When the epoch in progress began to arrive, if it has a time of day (a position
+    /// sentence): its fix is on the way, closed at its last sentence or after the idle time.
+    pub fn arriving_since(&self) -> Option<Timestamp> {
+        self.cur
+            .as_ref()
+            .filter(|e| e.fix.time_of_day.is_some())
+            .map(|e| e.started)
     }
 
     /// The epoch in progress as [`Self::flush`] would return it now (quality, validity and date

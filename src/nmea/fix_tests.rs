@@ -154,3 +154,32 @@ fn gst_sigma_joins_the_epoch() {
     assert!((s.lat_m - 1.8).abs() < 1e-6 && (s.lon_m - 1.3).abs() < 1e-6);
     assert!((s.alt_m.expect("alt") - 3.2).abs() < 1e-6);
 }
+
+#[test]
+fn a_zda_after_its_epoch_dates_it_and_starts_no_epoch_of_its_own() {
+    // hemi.log: 2 Hz GGA + VTG, a ZDA after the VTG of every other epoch.
+    let mut acc = FixAccumulator::new();
+    let lines = [
+        "$GPGGA,194050.00,4221.8237733,N,07101.9411707,W,1,00,3.3,10.835,M,-33.320,M,,*62",
+        "$GPVTG,330.63,T,345.26,M,0.00,N,0.00,K,A*20",
+        "$GPZDA,194050.00,07,09,2018,00,00*6A",
+        "$GPGGA,194050.50,4221.8237941,N,07101.9410746,W,1,00,3.3,10.526,M,-33.320,M,,*67",
+        "$GPVTG,156.55,T,171.19,M,0.00,N,0.00,K,A*2E",
+        "$GPGGA,194051.00,4221.8238054,N,07101.9410555,W,1,00,3.3,10.862,M,-33.320,M,,*6C",
+        "$GPVTG,156.55,T,171.19,M,0.00,N,0.00,K,A*2E",
+        "$GPZDA,194051.00,07,09,2018,00,00*6B",
+    ];
+    let fixes = feed(&mut acc, &lines);
+    assert_eq!(fixes.len(), 3, "{fixes:#?}");
+    assert!(fixes.iter().all(|f| f.valid && f.lat_deg.is_some()));
+    // The first ZDA is inside the first epoch (no closer learnt yet); once VTG is learnt as
+    // the closer, the third epoch closes on it and its ZDA trails, dating it afterwards.
+    let date = NaiveDate::from_ymd_opt(2018, 9, 7);
+    assert!(fixes.iter().all(|f| f.date == date), "{fixes:#?}");
+    assert_eq!(acc.last_date.map(|(d, _)| Some(d)), Some(date));
+    assert!(
+        acc.peek().is_none(),
+        "no epoch left open by the trailing ZDA"
+    );
+    assert_eq!(acc.stats.late_sentences, 0);
+}

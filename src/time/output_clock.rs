@@ -7,7 +7,8 @@
 //!   ([`OutputClock::utc_at`]). `t_a` is the epoch's arrival, so `utc(t)` trails the receiver by
 //!   its output latency and reaches the next epoch's UTC only when that epoch is late.
 //! - Every stamp is strictly after the previous one (gpsd latches a GGA whose time does not
-//!   advance as no fix), except once after the timeline was moved back on purpose.
+//!   advance as no fix), except where the receiver's own time went back (a step back within
+//!   the tolerance, or a jump back confirmed): the epoch keeps its time there.
 //!
 //! **Jumps.** An epoch is on its receiver's cadence when `|utc − utc(t)| ≤ 2 s`
 //! ([`JUMP_TOLERANCE_NS`]). Off it (a backwards step, a cold start's RTC time, a GPS week
@@ -237,6 +238,10 @@ impl OutputClock {
                 if step > 0 && step <= MAX_CADENCE_NS {
                     self.cadence_ns = Some(step);
                 }
+            }
+            if utc < a.utc && self.last_out.is_some_and(|prev| utc < prev) {
+                // The receiver's own time stepped back a little (telit-he910: 0.3 s): follow it.
+                self.rewound = true;
             }
             self.anchor = Some(Anchor {
                 trust: trust.max(a.trust),

@@ -84,7 +84,7 @@ pub struct Daemon {
     child: Child,
     log: Arc<Mutex<String>>,
     log_thread: std::thread::JoinHandle<()>,
-    /// When it said `camera open` (the camera's first frame is due then).
+    /// When it said it was ready (`camera open`: the camera's first frame is due then).
     pub started: Instant,
 }
 
@@ -101,6 +101,20 @@ impl Daemon {
     /// `navgate run --gps GPS --nmea-out OUT --camera dataset:DIR`, once it has opened the
     /// camera.
     pub fn start(gps: &Path, out: &Path, dataset: &Path) -> Daemon {
+        let camera = format!("dataset:{}", dataset.display());
+        Daemon::spawn(gps, out, &camera, &[], "camera open")
+    }
+
+    /// `navgate run --gps GPS --nmea-out OUT --camera CAMERA` with `env` added (config
+    /// overrides such as `NAVGATE_OUTPUT_RATE_HZ`), once its log has shown `ready` (e.g.
+    /// `camera open`, or `GPS input open` for `--camera none`).
+    pub fn spawn(
+        gps: &Path,
+        out: &Path,
+        camera: &str,
+        env: &[(&str, String)],
+        ready: &str,
+    ) -> Daemon {
         let mut child = Command::new(env!("CARGO_BIN_EXE_navgate"))
             .arg("run")
             .arg("--gps")
@@ -108,8 +122,9 @@ impl Daemon {
             .arg("--nmea-out")
             .arg(out)
             .arg("--camera")
-            .arg(format!("dataset:{}", dataset.display()))
+            .arg(camera)
             .env("NAVGATE_LOG_LEVEL", "info")
+            .envs(env.iter().map(|(k, v)| (k, v)))
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -118,9 +133,10 @@ impl Daemon {
         let log = Arc::new(Mutex::new(String::new()));
         let stderr = child.stderr.take().expect("stderr");
         let log_w = log.clone();
+        let ready_w = ready.to_string();
         let log_thread = std::thread::spawn(move || {
             for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                if line.contains("camera open") {
+                if line.contains(&ready_w) {
                     let _ = open_tx.send(Instant::now());
                 }
                 let mut l = log_w.lock().expect("log");
@@ -130,7 +146,7 @@ impl Daemon {
         });
         let started = open_rx
             .recv_timeout(Duration::from_secs(30))
-            .unwrap_or_else(|_| panic!("no `camera open`: {}", log.lock().expect("log")));
+            .unwrap_or_else(|_| panic!("no `{ready}`: {}", log.lock().expect("log")));
         Daemon {
             child,
             log,

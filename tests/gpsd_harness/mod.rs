@@ -208,6 +208,8 @@ pub struct Tpv {
     pub speed: Option<f64>,
     pub track: Option<f64>,
     pub raw: String,
+    /// When the client read it (to tell which receiver epochs had been written by then).
+    pub seen: Instant,
 }
 
 #[derive(Default)]
@@ -242,6 +244,7 @@ pub fn on_json(line: &str, rx: &mut Received) {
             speed: v["speed"].as_f64(),
             track: v["track"].as_f64(),
             raw: line.to_string(),
+            seen: Instant::now(),
         }),
         "DEVICES" => {
             if let Some(ds) = v["devices"].as_array() {

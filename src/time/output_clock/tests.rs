@@ -103,6 +103,28 @@ fn a_confirmed_jump_back_is_followed_one_epoch_later() {
 }
 
 #[test]
+fn a_small_step_back_of_the_receivers_own_time_is_followed() {
+    // telit-he910.log: 10:51:53.710 then 10:51:53.408, then on at 1 s steps.
+    let mut c = OutputClock::new(10, JumpPolicy::Confirm);
+    let u0 = at(2019, 3, 12, 10, 51, 53, 710);
+    epoch(&mut c, u0, TimeTrust::Fix, 0);
+    let back = at(2019, 3, 12, 10, 51, 53, 408);
+    assert_eq!(epoch(&mut c, back, TimeTrust::Fix, 700), back);
+    assert_eq!(
+        epoch(&mut c, secs(back, 1.0), TimeTrust::Fix, 1700),
+        secs(back, 1.0)
+    );
+    assert_eq!((c.stats.jumps, c.stats.restamped), (0, 0));
+    // A late epoch overtaken by a cycle between epochs is not a step back: restamped after it.
+    let late = c.utc_at(Timestamp::from_ms(2800)).expect("anchored");
+    assert_eq!(
+        epoch(&mut c, secs(back, 2.0), TimeTrust::Fix, 2900),
+        secs(late, 0.01)
+    );
+    assert_eq!(c.stats.restamped, 1);
+}
+
+#[test]
 fn a_time_without_a_fix_never_moves_a_fixed_timeline_but_a_fix_moves_an_rtc_one() {
     let mut c = OutputClock::new(10, JumpPolicy::Confirm);
     let u0 = at(2024, 5, 14, 12, 0, 0, 0);
