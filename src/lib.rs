@@ -4,7 +4,9 @@
 //! Pure core (no tokio, no files, no sockets; values in, values out):
 //! - [`nmea`]: byte framer, sentence parser (→ [`nmea::GpsFix`]), emitter of corrected sentences.
 //! - [`geo`]: WGS84 ↔ ECEF ↔ local ENU tangent plane.
-//! - [`time`]: monotonic [`time::Timestamp`] (ns) and the advancing output UTC clock.
+//! - [`time`]: monotonic [`time::Timestamp`] (ns) and the output UTC clock
+//!   ([`time::OutputClock`]: each epoch's cycle carries the receiver's own time, jumps held until
+//!   confirmed).
 //! - [`rng`]: seeded SplitMix64 random numbers (the simulator's scenes and noise, the low level's
 //!   initialisation windows), so every run reproduces bit for bit.
 //! - [`gateway`]: the output policy: which fix kind, which sentences, when; the SLAM's estimate

@@ -61,13 +61,7 @@ fn the_daemon_carries_the_navigator_through_the_tunnel() {
     // gpsd on the navigator's side of the wire, which this test carries.
     let navigator = Pty::open();
     let wire = Pty::open();
-    let (gpsd, client) = (0..3)
-        .find_map(|_| {
-            let g = start_gpsd(&tmp, &wire.path).ok()?;
-            let c = Client::connect(g.port, Duration::from_secs(5)).ok()?;
-            Some((g, c))
-        })
-        .expect("gpsd starts");
+    let (gpsd, client) = start_gpsd_watched(&tmp, &wire.path);
     let mut receiver = Pty::open();
     let daemon = Daemon::start(&receiver.path, &navigator.path, &data);
     let capture = Capture::start(&navigator, Some(wire));

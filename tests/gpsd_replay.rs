@@ -126,13 +126,7 @@ fn through_gpsd(output: &str) -> (usize, usize, usize) {
     let estimated = ours.values().filter(|(q, _)| *q == 6).count();
     let dir = TempDir::new("gpsd_replay");
     let mut pty = Pty::open();
-    let (gpsd, client) = (0..3)
-        .find_map(|_| {
-            let g = start_gpsd(&dir, &pty.path).ok()?;
-            let c = Client::connect(g.port, Duration::from_secs(5)).ok()?;
-            Some((g, c))
-        })
-        .expect("gpsd starts");
+    let (gpsd, client) = start_gpsd_watched(&dir, &pty.path);
     let dev = pty.path.display().to_string();
     assert!(
         client.wait_for(Duration::from_secs(3), |r| r.devices.contains(&dev)),

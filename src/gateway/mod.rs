@@ -6,7 +6,7 @@
 //! (quality 0 / RMC V) so the navigator shows the outage. Nothing is extrapolated: position
 //! estimates during outages come from the SLAM levels. A cycle that carries a receiver epoch
 //! has that epoch's UTC and date; the cycles between carry it on the monotonic clock; a receiver
-//! time off its cadence is held until confirmed ([`OutputClock`], dates by [`epoch_time`]).
+//! time off its cadence is held until confirmed ([`OutputClock`]; dates: docs/time.md).
 //!
 //! With a camera ([`Gateway::enable_vision`]) the same schedule carries the SLAM's latest
 //! [`Estimate`] instead, chosen by the [`Degradation`] mode at each cycle: `fused`/`vision` →
@@ -138,7 +138,7 @@ impl VisionSide {
 
 impl Gateway {
     /// `system_date`: the appliance's date, used only for receivers that have sent no date
-    /// (GGA only, no ZDA) until they send one ([`epoch_time`]).
+    /// (GGA only, no ZDA) until they send one (docs/time.md, "Dates").
     pub fn new(cfg: GatewayConfig, system_date: Option<NaiveDate>) -> Self {
         Self {
             cfg,

@@ -292,3 +292,78 @@ fn cycles_between_epochs_carry_the_last_epoch_on_the_monotonic_clock() {
         );
     }
 }
+
+/// A GGA + RMC epoch at `hhmmss` on `ddmmyy`.
+fn dated_epoch(hhmmss: &str, ddmmyy: &str) -> String {
+    let pos = "4807.03800,N,01131.00000,E";
+    with_cs(&format!("GPGGA,{hhmmss},{pos},1,08,0.9,545.4,M,46.9,M,,"))
+        + &with_cs(&format!("GPRMC,{hhmmss},A,{pos},10.0,84.4,{ddmmyy},,,A"))
+}
+
+/// Feeds `(monotonic ms, epoch bytes)` with a tick every 10 ms up to `end_ms`.
+fn feed_epochs(core: &mut GatewayCore, epochs: &[(i64, String)], end_ms: i64) -> Vec<OutputCycle> {
+    let mut out = Vec::new();
+    for ms in (0..end_ms).step_by(10) {
+        if let Some((_, bytes)) = epochs.iter().find(|(at, _)| *at == ms) {
+            core.push_bytes(Timestamp::from_ms(ms), bytes.as_bytes(), &mut out);
+        }
+        core.tick(Timestamp::from_ms(ms), &mut out);
+    }
+    out
+}
+
+/// The GGA time field of each cycle that carries a position.
+fn gga_times(out: &[OutputCycle]) -> Vec<String> {
+    out.iter()
+        .filter(|c| c.fix.kind != FixKind::None)
+        .filter_map(|c| c.sentences.iter().find(|s| s.starts_with("$GPGGA")))
+        .filter_map(|s| s.split(',').nth(1).map(str::to_string))
+        .collect()
+}
+
+#[test]
+fn a_slow_receiver_across_midnight_and_a_leap_second_keeps_its_times() {
+    // 0.2 Hz across midnight, at the 1 Hz output rate: the epochs keep their times and dates,
+    // the cycles between them count on, and the date turns with the receiver's.
+    let mut core = GatewayCore::new(cfg(1), NaiveDate::from_ymd_opt(1970, 1, 1));
+    let epochs: Vec<(i64, String)> = ["235950.00", "235955.00", "000000.00", "000005.00"]
+        .iter()
+        .zip(["311216", "311216", "010117", "010117"])
+        .enumerate()
+        .map(|(k, (t, d))| (50 + 5000 * k as i64, dated_epoch(t, d)))
+        .collect();
+    let out = feed_epochs(&mut core, &epochs, 17_000);
+    let times = gga_times(&out);
+    for t in ["235950.00", "235955.00", "000000.00", "000005.00"] {
+        assert!(times.contains(&t.to_string()), "{t} missing: {times:?}");
+    }
+    let utcs: Vec<_> = out.iter().filter_map(|c| c.fix.utc).collect();
+    assert!(utcs.windows(2).all(|w| w[1] > w[0]), "{utcs:?}");
+    // Cycles between the epochs (repeats, then `none`), one a second, on the receiver's time.
+    let epoch_times = ["23:59:50", "23:59:55", "00:00:00", "00:00:05"];
+    let between = utcs
+        .iter()
+        .filter(|u| !epoch_times.contains(&u.format("%H:%M:%S%.f").to_string().as_str()))
+        .count();
+    assert!(between >= 12, "{between} cycles between epochs: {utcs:?}");
+    let last_rmc = out
+        .iter()
+        .rev()
+        .find_map(|c| c.sentences.iter().find(|s| s.starts_with("$GPRMC")))
+        .expect("RMC");
+    assert!(last_rmc.contains(",010117,"), "{last_rmc}");
+
+    // A 1 Hz receiver through a leap second, decoded, clocked and emitted.
+    let mut core = GatewayCore::new(cfg(1), None);
+    let leap: Vec<(i64, String)> = ["235958.00", "235959.00", "235960.00", "000000.00"]
+        .iter()
+        .zip(["311216", "311216", "311216", "010117"])
+        .enumerate()
+        .map(|(k, (t, d))| (50 + 1000 * k as i64, dated_epoch(t, d)))
+        .collect();
+    let times = gga_times(&feed_epochs(&mut core, &leap, 5000));
+    for t in ["235958.00", "235959.00", "235960.00", "000000.00"] {
+        assert!(times.contains(&t.to_string()), "{t} missing: {times:?}");
+    }
+    assert_eq!(core.gateway.stats.time_jumps, 0);
+}

@@ -277,17 +277,18 @@ fn parse_gsv(fields: &str) -> Result<Gsv, &'static str> {
     })
 }
 
+/// One line (without its line end) framed, checksum optional, and decoded: for tests.
+#[cfg(test)]
+pub(super) fn one(line: &str) -> Result<Sentence, BadSentence> {
+    let mut f = super::Framer::new(true);
+    let mut v: Vec<_> = f.push(format!("{line}\r\n").as_bytes()).collect();
+    assert_eq!(v.len(), 1, "{line}");
+    v.remove(0).and_then(parse_sentence)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nmea::Framer;
-
-    fn one(line: &str) -> Result<Sentence, BadSentence> {
-        let mut f = Framer::new(true);
-        let mut v: Vec<_> = f.push(format!("{line}\r\n").as_bytes()).collect();
-        assert_eq!(v.len(), 1, "{line}");
-        v.remove(0).and_then(parse_sentence)
-    }
 
     #[test]
     fn nan_inf_and_exponents_are_not_nmea_numbers() {

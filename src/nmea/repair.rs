@@ -138,18 +138,11 @@ fn decode(f: &[String], kind: SentenceKind, after: After) -> Result<Body, &'stat
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nmea::parse::{parse_sentence, Sentence};
-    use crate::nmea::{BadReason, BadSentence, Decoder, FixAccumulator, Framer};
+    use crate::nmea::parse::one;
+    use crate::nmea::{BadReason, Decoder, FixAccumulator};
     use crate::time::Timestamp;
     use nmea::sentences::rmc::RmcStatusOfFix;
     use nmea::sentences::FixType;
-
-    fn one(line: &str) -> Result<Sentence, BadSentence> {
-        let mut f = Framer::new(true);
-        let mut v: Vec<_> = f.push(format!("{line}\r\n").as_bytes()).collect();
-        assert_eq!(v.len(), 1, "{line}");
-        v.remove(0).and_then(parse_sentence)
-    }
 
     fn body(line: &str) -> Body {
         one(line).unwrap_or_else(|e| panic!("{line}: {e}")).body

@@ -195,6 +195,18 @@ pub fn start_gpsd(dir: &TempDir, pty: &Path) -> Result<Gpsd, String> {
     })
 }
 
+/// A gpsd on `device` with a watching client, three tries (a port taken between the probe and
+/// gpsd's bind is the usual failure).
+pub fn start_gpsd_watched(dir: &TempDir, device: &Path) -> (Gpsd, Client) {
+    (0..3)
+        .find_map(|_| {
+            let g = start_gpsd(dir, device).ok()?;
+            let c = Client::connect(g.port, Duration::from_secs(5)).ok()?;
+            Some((g, c))
+        })
+        .expect("gpsd starts")
+}
+
 // ---------- the gpsd client ----------
 
 #[derive(Debug, Clone)]

@@ -4,7 +4,7 @@
 use super::epochs::{self, Epoch};
 use super::Log;
 use crate::daemon_harness::{wait_until, Capture, Daemon};
-use crate::gpsd_harness::{start_gpsd, Client, Pty, TempDir, Tpv};
+use crate::gpsd_harness::{start_gpsd_watched, Pty, TempDir, Tpv};
 use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -41,13 +41,7 @@ fn play(log: &Log, via_navgate: bool) -> LiveRun {
     let tmp = TempDir::new(&format!("receiver_time-{}", log.name));
     let navigator = Pty::open();
     let mut wire = Pty::open();
-    let (gpsd, client) = (0..3)
-        .find_map(|_| {
-            let g = start_gpsd(&tmp, &wire.path).ok()?;
-            let c = Client::connect(g.port, Duration::from_secs(5)).ok()?;
-            Some((g, c))
-        })
-        .expect("gpsd starts");
+    let (gpsd, client) = start_gpsd_watched(&tmp, &wire.path);
     let dev = wire.path.display().to_string();
     assert!(
         client.wait_for(Duration::from_secs(5), |r| r.devices.contains(&dev)),

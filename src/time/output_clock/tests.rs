@@ -197,7 +197,8 @@ struct Drive {
 fn drive() -> impl Strategy<Value = Drive> {
     (
         prop::sample::select(vec![100i64, 200, 500, 1000, 2000, 5000]),
-        0i64..86_400_000,
+        // Half the drives start in the last 3 minutes of the day, so they cross midnight.
+        prop_oneof![0i64..86_400_000, 86_220_000i64..86_400_000],
         prop::collection::vec(0i64..80, 40),
         prop::option::of(prop::sample::select(vec![1970, 2000, 2031, 2049])),
         3usize..30,
@@ -221,7 +222,9 @@ fn drive() -> impl Strategy<Value = Drive> {
 }
 
 proptest! {
-    /// Whatever the receiver does, the output is its time except (a) a held wrong epoch and
+    /// Whatever the receiver does (any cadence from 10 Hz to 0.2 Hz, across midnight, after a
+    /// wrong system date of 1970 or decades ahead, jumps back or forward by 3 s to 20 years,
+    /// lasting or a single wrong epoch), the output is its time except (a) a held wrong epoch and
     /// (b) the one epoch that a lasting jump needs to be confirmed; it never repeats a time,
     /// and goes back only where the receiver's own timeline went back.
     #[test]
