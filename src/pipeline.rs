@@ -52,14 +52,10 @@ const MAX_WAIT: Duration = Duration::from_millis(10);
 /// In a file replay the core outpaces any port: wait this long for room before dropping.
 const REPLAY_SEND_TIMEOUT: Duration = Duration::from_secs(2);
 
-#[path = "pipeline/graph_worker.rs"]
 mod graph_worker;
-#[path = "pipeline/live_slam.rs"]
 mod live_slam;
 pub use graph_worker::{GraphWorker, HighLevelRun, GRAPH_QUEUE};
-#[path = "pipeline/core_side.rs"]
 mod core_side;
-#[path = "pipeline/vision_stage.rs"]
 mod vision_stage;
 use core_side::CoreSide;
 pub use core_side::{Snapshot, SnapshotFix, VisionSummary, SNAPSHOT_TRANSITIONS};

@@ -28,6 +28,11 @@ fi
 
 echo "== cargo fmt --check"
 cargo fmt --check
+echo "== folders tell the truth: no #[path] in src"
+if grep -rn '#\[path' src; then
+  echo "src: #[path] attributes (modules must live where their names say)"
+  exit 1
+fi
 echo "== cargo clippy"
 cargo clippy --release --all-targets -- -D warnings
 echo "== cargo doc (broken or private links are errors)"

@@ -128,5 +128,4 @@ pub fn euroc_rig_from_sensor_yaml(cam0: &str, cam1: &str) -> Result<StereoRig, C
 }
 
 #[cfg(test)]
-#[path = "calib_euroc_tests.rs"]
 mod tests;

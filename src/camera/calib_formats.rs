@@ -330,5 +330,4 @@ pub fn rig_to_toml(rig: &StereoRig) -> String {
 }
 
 #[cfg(test)]
-#[path = "calib_formats_tests.rs"]
 mod tests;

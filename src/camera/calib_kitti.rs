@@ -127,5 +127,4 @@ pub fn kitti_rig_from_calib(text: &str, width: u32, height: u32) -> Result<Stere
 }
 
 #[cfg(test)]
-#[path = "calib_kitti_tests.rs"]
 mod tests;

@@ -228,5 +228,4 @@ pub fn opencv_rig_from_yaml(text: &str) -> Result<StereoRig, CalibError> {
 }
 
 #[cfg(test)]
-#[path = "calib_opencv_tests.rs"]
 mod tests;

@@ -399,5 +399,4 @@ fn unquote(text: &str) -> String {
 }
 
 #[cfg(test)]
-#[path = "calib_yaml_tests.rs"]
 mod tests;

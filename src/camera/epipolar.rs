@@ -180,5 +180,4 @@ fn finish(
 }
 
 #[cfg(test)]
-#[path = "epipolar_tests.rs"]
 mod tests;

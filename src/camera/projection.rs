@@ -91,5 +91,4 @@ impl StereoRig {
 }
 
 #[cfg(test)]
-#[path = "projection_tests.rs"]
 mod tests;

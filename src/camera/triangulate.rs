@@ -184,5 +184,4 @@ fn reprojection_rms_px(
 }
 
 #[cfg(test)]
-#[path = "triangulate_tests.rs"]
 mod tests;

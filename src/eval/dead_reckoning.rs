@@ -93,5 +93,4 @@ fn median_valid_spacing_s(rows: &[TrajectoryRow]) -> Option<f64> {
 }
 
 #[cfg(test)]
-#[path = "dead_reckoning_tests.rs"]
 mod tests;

@@ -168,5 +168,4 @@ impl Degradation {
 }
 
 #[cfg(test)]
-#[path = "degrade_tests.rs"]
 mod tests;

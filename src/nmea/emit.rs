@@ -462,5 +462,4 @@ impl EmitConfig {
 }
 
 #[cfg(test)]
-#[path = "emit_tests.rs"]
 mod tests;

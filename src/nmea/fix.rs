@@ -508,5 +508,4 @@ fn apply(e: &mut Epoch, s: &Sentence) {
 }
 
 #[cfg(test)]
-#[path = "fix_tests.rs"]
 mod tests;

@@ -108,5 +108,4 @@ fn output_fix(
 }
 
 #[cfg(test)]
-#[path = "track_nmea_tests.rs"]
 mod tests;

@@ -9,7 +9,6 @@
 //! n = 2 at 30 fps that is a 67 ms control delay), so output is deterministic for a given
 //! thread count.
 
-#[path = "sim_writer/contact.rs"]
 mod contact;
 
 use crate::camera::{rig_to_toml, StereoRig};

@@ -4,7 +4,7 @@
 //! ([`crate::camera::stereo_capture`]); the rig calibration comes from `camera.rig`.
 //!
 //! The ioctls are made directly (no bindgen) on the `#[repr(C)]` copies of
-//! `<linux/videodev2.h>` in `v4l2_sys.rs`.
+//! `<linux/videodev2.h>` in `v4l2/sys.rs`.
 
 use super::dataset::{DatasetError, DatasetLayout, FrameSource, GpsLog, GroundTruth, StereoFrame};
 use crate::camera::stereo_capture::{split_side_by_side, yuyv_to_gray, StereoPairer};
@@ -22,7 +22,6 @@ const BUFFERS: u32 = 4;
 /// camera).
 const FRAME_TIMEOUT_MS: u16 = 1000;
 
-#[path = "v4l2_sys.rs"]
 mod sys;
 use sys::*;
 pub use sys::{PIX_FMT_GREY, PIX_FMT_YUYV};

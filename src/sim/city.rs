@@ -1,12 +1,11 @@
 //! The city builder: scenario → [`Scene`]. Facades per block, tunnels (walls, ceiling,
-//! ceiling lamps, dim light inside), and (in `city_street.rs`) roads, sidewalks, markings,
+//! ceiling lamps, dim light inside), and (in `city/street.rs`) roads, sidewalks, markings,
 //! trees, lamp posts and parked cars. Geometry depends only on the scenario (its seed), so the
 //! scenes of different lightings share boxes and patches and one renderer serves them all.
 //!
 //! Illumination per face: [`Sun::face`] from its outward normal outdoors; the tunnel's `light`
 //! on every surface inside a tunnel, whose lamps are emissive.
 
-#[path = "city_street.rs"]
 pub mod street;
 
 use super::buildings::Buildings;
@@ -322,5 +321,4 @@ pub fn left_edge_offset(face: usize, min: [f64; 3], max: [f64; 3]) -> f64 {
 }
 
 #[cfg(test)]
-#[path = "city_tests.rs"]
 mod tests;

@@ -18,9 +18,7 @@
 //! better than the thesis's 2008 receiver (UERE(95 %) = 7.22 m, table 5.1): scenarios such as
 //! `canyon` raise the levels.
 
-#[path = "gps_nmea.rs"]
 pub mod nmea_out;
-#[path = "gps_stats.rs"]
 pub mod stats;
 
 use super::city::City;
@@ -374,5 +372,4 @@ fn tracked(sats: &[SatView], state: ReceiverState, rng: &mut SplitMix64) -> Vec<
 }
 
 #[cfg(test)]
-#[path = "gps_model_tests.rs"]
 mod tests;

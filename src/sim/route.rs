@@ -279,5 +279,4 @@ pub fn camera_pose(st: &VehicleState, height_m: f64) -> Isometry3<f64> {
 }
 
 #[cfg(test)]
-#[path = "route_tests.rs"]
 mod tests;

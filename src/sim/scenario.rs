@@ -10,9 +10,7 @@
 use chrono::{DateTime, Utc};
 use serde::Deserialize;
 
-#[path = "scenario_check.rs"]
 mod check;
-#[path = "scenario_gps.rs"]
 mod gps_vehicle;
 
 pub use gps_vehicle::{GpsSection, VehicleKind, VehicleSection};
@@ -370,5 +368,4 @@ impl Scenario {
 }
 
 #[cfg(test)]
-#[path = "scenario_tests.rs"]
 mod tests;

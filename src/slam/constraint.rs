@@ -52,5 +52,4 @@ impl Ekf {
 }
 
 #[cfg(test)]
-#[path = "constraint_tests.rs"]
 mod tests;

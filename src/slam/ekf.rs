@@ -315,5 +315,4 @@ impl Ekf {
 }
 
 #[cfg(test)]
-#[path = "ekf_tests.rs"]
 mod tests;

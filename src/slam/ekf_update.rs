@@ -10,7 +10,7 @@
 //! exactly symmetric), then the quaternion renormalisation Jacobian. Not Joseph's form: its
 //! advantage, first-order insensitivity to an error in `W`, buys nothing when `W` comes from a
 //! Cholesky solve exact to rounding, while it costs dense `n³` products instead of `n²·m/2`,
-//! and `Bᵀ·B` is positive semi-definite by construction; `ekf_update_tests.rs` checks PSD over
+//! and `Bᵀ·B` is positive semi-definite by construction; `ekf_update/tests.rs` checks PSD over
 //! 1000 random updates (worst `λ_min/λ_max` −4·10⁻¹⁶).
 
 use super::ekf::{Ekf, EkfError};
@@ -295,5 +295,4 @@ fn subtract_gram(p: &mut DMatrix<f64>, bt: &DMatrix<f64>) {
 }
 
 #[cfg(test)]
-#[path = "ekf_update_tests.rs"]
 mod tests;

@@ -152,5 +152,4 @@ pub fn keypoints_in_3d(
 }
 
 #[cfg(test)]
-#[path = "fingerprint_tests.rs"]
 mod tests;

@@ -363,5 +363,4 @@ pub fn heading_from_fused(
 }
 
 #[cfg(test)]
-#[path = "gps_tests.rs"]
 mod tests;

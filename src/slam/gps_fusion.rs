@@ -13,7 +13,7 @@
 //!   from the fixed node 0), so the high level's MLR balances fixes, odometry and loops, and a
 //!   long outage's segment is corrected when the fixes return;
 //! - a fix the gate refuses restarts the position only when the vision is what is wrong
-//!   (`gps_refusal.rs`): a multipath jump is refused for as long as it lasts.
+//!   (`gps_fusion/refusal.rs`): a multipath jump is refused for as long as it lasts.
 //!
 //! Frames: the graph's `world` is the first camera's ground plane (`Pose2` `x`, `z`, `θ`);
 //! `enu_from_world` places it in the local tangent plane (`x` east, `z` north) once the fixes
@@ -29,9 +29,7 @@ use super::lowlevel::LocalEstimate;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
 use std::f64::consts::FRAC_PI_2;
 
-#[path = "gps_bias.rs"]
 mod bias;
-#[path = "gps_refusal.rs"]
 mod refusal;
 use bias::Bias;
 use refusal::RefusedRun;
@@ -473,5 +471,4 @@ fn heading_update(x: &mut Vector3<f64>, p: &mut Matrix3<f64>, psi_m: f64, r: f64
 }
 
 #[cfg(test)]
-#[path = "gps_fusion_tests.rs"]
 mod tests;

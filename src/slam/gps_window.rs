@@ -158,5 +158,4 @@ impl TrackWindow {
 }
 
 #[cfg(test)]
-#[path = "gps_window_tests.rs"]
 mod tests;

@@ -177,5 +177,4 @@ pub fn compound_planar_with_jacobians(
 }
 
 #[cfg(test)]
-#[path = "handover_tests.rs"]
 mod tests;

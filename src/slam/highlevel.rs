@@ -225,5 +225,4 @@ pub fn scaled_covariance(p: &nalgebra::Matrix3<f64>, s: f64) -> nalgebra::Matrix
 }
 
 #[cfg(test)]
-#[path = "highlevel_tests.rs"]
 mod tests;

@@ -264,5 +264,4 @@ pub fn best_feature(
 }
 
 #[cfg(test)]
-#[path = "init_tests.rs"]
 pub(crate) mod tests;

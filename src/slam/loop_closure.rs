@@ -340,5 +340,4 @@ pub fn fit_planar_pose(
 }
 
 #[cfg(test)]
-#[path = "loop_closure_tests.rs"]
 mod tests;

@@ -450,9 +450,7 @@ impl LowLevel {
     }
 }
 
-#[path = "lowlevel_handover.rs"]
 mod handover_step;
 
 #[cfg(test)]
-#[path = "lowlevel_tests.rs"]
 mod tests;

@@ -86,5 +86,4 @@ pub fn triangulation_covariance_from_at(
 }
 
 #[cfg(test)]
-#[path = "measurement_tests.rs"]
 mod tests;

@@ -39,7 +39,6 @@ pub use motion::MotionNoise;
 pub use state::{LandmarkId, VehicleState};
 
 #[cfg(test)]
-#[path = "nees_tests.rs"]
 mod nees_tests;
 #[cfg(test)]
 pub(crate) mod testutil;

@@ -174,5 +174,4 @@ pub fn motion_jacobians_turning(
 }
 
 #[cfg(test)]
-#[path = "motion_tests.rs"]
 mod tests;

@@ -482,5 +482,4 @@ fn fused_triangulations_are_consistent_only_with_r_at_the_estimate() {
     }
 }
 
-#[path = "nees_scale_tests.rs"]
 mod scale;

@@ -222,5 +222,4 @@ pub fn d_yaw_d_quaternion(q: &Vector4<f64>) -> RowVector4<f64> {
 }
 
 #[cfg(test)]
-#[path = "state_tests.rs"]
 mod tests;

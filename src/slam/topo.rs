@@ -365,5 +365,4 @@ fn inverse_with_covariance(z: &Pose2, c: &Matrix3<f64>) -> (Vector3<f64>, Matrix
 }
 
 #[cfg(test)]
-#[path = "topo_tests.rs"]
 mod tests;

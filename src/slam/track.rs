@@ -434,5 +434,4 @@ pub fn measure_visible(
 }
 
 #[cfg(test)]
-#[path = "track_tests.rs"]
 mod tests;

@@ -328,5 +328,4 @@ pub fn nssd(a: &Patch, b: &Patch) -> f32 {
 }
 
 #[cfg(test)]
-#[path = "patch_tests.rs"]
 pub(super) mod tests;

@@ -289,5 +289,4 @@ impl BoxSums {
 }
 
 #[cfg(test)]
-#[path = "search_tests.rs"]
 mod tests;

@@ -173,5 +173,4 @@ pub fn fit_stereo_plane(
 }
 
 #[cfg(test)]
-#[path = "stereo_plane_tests.rs"]
 mod tests;

@@ -191,5 +191,4 @@ pub fn refine_track_match(
 }
 
 #[cfg(test)]
-#[path = "track_refine_tests.rs"]
 mod tests;

@@ -444,5 +444,4 @@ pub(crate) fn fill_nearest(values: &mut [f32], size: usize, filled: &[bool]) {
 }
 
 #[cfg(test)]
-#[path = "warp_tests.rs"]
 mod tests;

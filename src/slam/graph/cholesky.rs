@@ -249,5 +249,4 @@ impl Symbolic {
 }
 
 #[cfg(test)]
-#[path = "cholesky_tests.rs"]
 mod tests;

@@ -144,5 +144,4 @@ pub(crate) fn heading_information(edge: &Edge2) -> f64 {
 }
 
 #[cfg(test)]
-#[path = "cost_tests.rs"]
 mod tests;

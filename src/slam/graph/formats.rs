@@ -252,5 +252,4 @@ pub fn write_g2o(graph: &PoseGraph) -> String {
 }
 
 #[cfg(test)]
-#[path = "formats_tests.rs"]
 mod tests;

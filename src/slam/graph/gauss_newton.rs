@@ -69,5 +69,4 @@ pub fn gauss_newton(
 }
 
 #[cfg(test)]
-#[path = "gauss_newton_tests.rs"]
 mod tests;

@@ -121,5 +121,4 @@ fn fix_gauge(sys: &mut BlockSystem) {
 }
 
 #[cfg(test)]
-#[path = "lago_tests.rs"]
 mod tests;

@@ -72,5 +72,4 @@ pub fn correct(graph: &mut PoseGraph) -> Result<(), GraphError> {
 }
 
 #[cfg(test)]
-#[path = "linear_tests.rs"]
 mod tests;

@@ -225,5 +225,4 @@ impl Mlr {
 }
 
 #[cfg(test)]
-#[path = "mlr_tests.rs"]
 mod tests;

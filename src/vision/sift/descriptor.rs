@@ -183,5 +183,4 @@ fn finish(hist: &[f32; (DESC_WIDTH + 2) * (DESC_WIDTH + 2) * (DESC_BINS + 2)]) -
 }
 
 #[cfg(test)]
-#[path = "descriptor_tests.rs"]
 mod tests;

@@ -258,5 +258,4 @@ fn refine(
 }
 
 #[cfg(test)]
-#[path = "extrema_tests.rs"]
 mod tests;

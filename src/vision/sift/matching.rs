@@ -54,5 +54,4 @@ pub fn match_descriptors(
 }
 
 #[cfg(test)]
-#[path = "matching_tests.rs"]
 mod tests;

@@ -172,5 +172,4 @@ pub fn detect_and_describe(img: &GrayImage, params: &SiftParams) -> Vec<SiftFeat
 mod testscene;
 
 #[cfg(test)]
-#[path = "sift_tests.rs"]
 mod tests;

@@ -138,5 +138,4 @@ pub(crate) fn orientations(g: &GradientMap, x: f32, y: f32, sigma: f32, out: &mu
 }
 
 #[cfg(test)]
-#[path = "orientation_tests.rs"]
 mod tests;

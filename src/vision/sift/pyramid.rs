@@ -317,5 +317,4 @@ pub(crate) fn build(img: &GrayImage, spec: &PyramidSpec) -> Vec<Octave> {
 }
 
 #[cfg(test)]
-#[path = "pyramid_tests.rs"]
 mod tests;

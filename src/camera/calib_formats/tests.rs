@@ -224,11 +224,11 @@ proptest! {
 fn the_shipped_thesis_rigs_are_stereo_rig_thesis() {
     for (text, (w, h)) in [
         (
-            include_str!("../../config/rigs/thesis-320x240.toml"),
+            include_str!("../../../config/rigs/thesis-320x240.toml"),
             (320, 240),
         ),
         (
-            include_str!("../../config/rigs/thesis-640x480.toml"),
+            include_str!("../../../config/rigs/thesis-640x480.toml"),
             (640, 480),
         ),
     ] {

@@ -108,5 +108,4 @@ impl Bias {
 }
 
 #[cfg(test)]
-#[path = "gps_bias_tests.rs"]
 mod tests;
