@@ -193,7 +193,7 @@ pub fn run(
     let vision = match io.camera.take() {
         Some(c) => {
             tracing::info!(camera = %c.name, speed = c.pacing.speed, "camera open");
-            core.gateway.enable_vision(cfg.degrade());
+            core.enable_vision(cfg.degrade());
             core.keep_fixes();
             Some(VisionStage::spawn(c)?)
         }
@@ -303,7 +303,7 @@ fn finish(
     writer_stop.store(true, Ordering::Relaxed);
     RunSummary {
         nmea: core.stats(),
-        gateway: core.gateway.stats,
+        gateway: core.gateway_stats(),
         sentences_written: counters.sentences_written.load(Ordering::Relaxed),
         sentences_dropped: counters.sentences_dropped.load(Ordering::Relaxed),
         output_reopens: counters.reopens.load(Ordering::Relaxed),

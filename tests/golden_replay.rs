@@ -42,7 +42,7 @@ fn transcript(bytes: &[u8]) -> String {
         },
     );
     let s = core.stats();
-    let g = core.gateway.stats;
+    let g = core.gateway_stats();
     let _ = writeln!(
         out,
         "# sentences {} ok {} framing {} checksum {} field {} unsupported {} epochs {} cycles {} gps {} estimated {} none {}",

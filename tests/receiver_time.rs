@@ -1,4 +1,4 @@
-//! The navigator must get the receiver's own time and date (issue step 7): measured on nine
+//! The navigator must get the receiver's own time and date: measured on nine
 //! shared gpsd regression logs from different receivers (`receiver_harness::LOGS`: 2 Hz and
 //! 10 Hz receivers, a log of concatenated sessions whose time steps back 52 min, GGA-only
 //! epochs that take their date from a ZDA or RMC once a second, positions that repeat).

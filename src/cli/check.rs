@@ -1,7 +1,7 @@
 //! `navgate nmea check [--show-bad] FILE...`: per-file counts (after the file's rejected lines
 //! with `--show-bad`), then one JSON line.
 
-use crate::nmea::{BadSentence, Decoder, FixAccumulator, NmeaStats, Sentence};
+use crate::nmea::{BadSentence, EpochDecoder, NmeaStats};
 use crate::time::Timestamp;
 use std::io::Write;
 use std::path::PathBuf;
@@ -16,25 +16,20 @@ pub fn check_bytes(
     allow_missing_checksum: bool,
     mut on_bad: impl FnMut(usize, &BadSentence),
 ) -> (NmeaStats, u64) {
-    let mut dec = Decoder::new(allow_missing_checksum);
-    let mut acc = FixAccumulator::new();
+    let mut input = EpochDecoder::new(allow_missing_checksum);
     let mut fixes = Vec::new();
-    let mut on = |line: usize, r: Result<Sentence, BadSentence>| match r {
-        Ok(s) => acc.push(&s, Timestamp::default(), &mut fixes),
-        Err(bad) => on_bad(line, &bad),
-    };
+    let t = Timestamp::default();
     let mut lines = 0;
     for (i, chunk) in bytes.split_inclusive(|&b| b == b'\n').enumerate() {
         lines = i + 1;
-        dec.push(chunk, |r| on(lines, r));
+        input.push(t, chunk, &mut fixes, |bad| on_bad(lines, &bad));
     }
-    dec.finish(|r| on(lines.max(1), r));
-    fixes.extend(acc.flush());
+    input.finish(t, &mut fixes, |bad| on_bad(lines.max(1), &bad));
     let stats = NmeaStats {
         fixes: fixes.iter().filter(|f| f.valid).count() as u64,
-        ..dec.stats
+        ..input.nmea_stats()
     };
-    (stats, acc.stats.epochs)
+    (stats, input.epoch_stats().epochs)
 }
 
 /// `show_bad`: every rejected line goes to stdout as `FILE:LINE: REASON: DETAIL: TEXT` before

@@ -1,7 +1,9 @@
 //! [`GatewayCore`]: decoder → epochs → output policy, as one value.
 
-use super::{Gateway, GatewayConfig, OutputCycle};
-use crate::nmea::{BadSentence, Decoder, FixAccumulator, GpsFix, NmeaStats};
+use super::{
+    DegradeConfig, Estimate, Gateway, GatewayConfig, GatewayStats, Mode, OutputCycle, Transition,
+};
+use crate::nmea::{BadSentence, EpochDecoder, GpsFix, NmeaStats};
 use crate::time::Timestamp;
 use chrono::NaiveDate;
 
@@ -9,9 +11,8 @@ use chrono::NaiveDate;
 /// output policy. The pipeline thread and the golden replay drive the same code.
 #[derive(Debug)]
 pub struct GatewayCore {
-    pub decoder: Decoder,
-    pub epochs: FixAccumulator,
-    pub gateway: Gateway,
+    input: EpochDecoder,
+    pub(super) gateway: Gateway,
     fixes: Vec<GpsFix>,
     /// Called with each rejected line (for logging); `None` ignores them.
     pub last_bad: Option<BadSentence>,
@@ -27,8 +28,7 @@ impl GatewayCore {
     /// `system_date`: see [`Gateway::new`].
     pub fn new(cfg: GatewayConfig, system_date: Option<NaiveDate>) -> Self {
         Self {
-            decoder: Decoder::new(cfg.allow_missing_checksum),
-            epochs: FixAccumulator::new(),
+            input: EpochDecoder::new(cfg.allow_missing_checksum),
             gateway: Gateway::new(cfg, system_date),
             fixes: Vec::new(),
             last_bad: None,
@@ -49,11 +49,9 @@ impl GatewayCore {
 
     /// Receiver bytes read at `t`; every cycle they complete is appended to `out`.
     pub fn push_bytes(&mut self, t: Timestamp, bytes: &[u8], out: &mut Vec<OutputCycle>) {
-        let (epochs, fixes, last_bad) = (&mut self.epochs, &mut self.fixes, &mut self.last_bad);
-        self.decoder.push(bytes, |r| match r {
-            Ok(s) => epochs.push(&s, t, fixes),
-            Err(bad) => *last_bad = Some(bad),
-        });
+        let last_bad = &mut self.last_bad;
+        self.input
+            .push(t, bytes, &mut self.fixes, |bad| *last_bad = Some(bad));
         self.emit_fixes(t, out);
     }
 
@@ -61,12 +59,12 @@ impl GatewayCore {
     /// a receiver epoch with a time is arriving (for at most [`EPOCH_IDLE_NS`]): its own cycle
     /// follows when it closes, and a tick now would carry a time past the epoch's.
     pub fn tick(&mut self, t: Timestamp, out: &mut Vec<OutputCycle>) {
-        if let Some(f) = self.epochs.flush_if_idle(t, EPOCH_IDLE_NS) {
+        if let Some(f) = self.input.flush_if_idle(t, EPOCH_IDLE_NS) {
             self.fixes.push(f);
             self.emit_fixes(t, out);
         }
         let arriving = self
-            .epochs
+            .input
             .arriving_since()
             .is_some_and(|since| t.since_ns(since) <= EPOCH_IDLE_NS);
         if !arriving {
@@ -76,13 +74,35 @@ impl GatewayCore {
 
     /// End of the input stream: the pending line and epoch are processed.
     pub fn finish(&mut self, t: Timestamp, out: &mut Vec<OutputCycle>) {
-        let (epochs, fixes, last_bad) = (&mut self.epochs, &mut self.fixes, &mut self.last_bad);
-        self.decoder.finish(|r| match r {
-            Ok(s) => epochs.push(&s, t, fixes),
-            Err(bad) => *last_bad = Some(bad),
-        });
-        self.fixes.extend(self.epochs.flush());
+        let last_bad = &mut self.last_bad;
+        self.input
+            .finish(t, &mut self.fixes, |bad| *last_bad = Some(bad));
         self.emit_fixes(t, out);
+    }
+
+    /// From now on the cycles carry the SLAM's estimate ([`Gateway::enable_vision`]).
+    pub fn enable_vision(&mut self, cfg: DegradeConfig) {
+        self.gateway.enable_vision(cfg);
+    }
+
+    /// The SLAM's frame captured at `t`, seen at `now` ([`Gateway::on_frame`]).
+    pub fn on_frame(&mut self, t: Timestamp, estimate: Option<Estimate>, now: Timestamp) {
+        self.gateway.on_frame(t, estimate, now);
+    }
+
+    /// The current mode (`None` without a camera).
+    pub fn mode(&self) -> Option<Mode> {
+        self.gateway.mode()
+    }
+
+    /// The mode changes since the last call, in order.
+    pub fn take_transitions(&mut self) -> Vec<Transition> {
+        self.gateway.take_transitions()
+    }
+
+    /// Counters of the emitted cycles.
+    pub fn gateway_stats(&self) -> GatewayStats {
+        self.gateway.stats
     }
 
     /// The output clock's timeline changes since the last call ([`Gateway::take_clock_events`]).
@@ -97,8 +117,8 @@ impl GatewayCore {
 
     pub fn stats(&self) -> NmeaStats {
         NmeaStats {
-            fixes: self.epochs.stats.epochs,
-            ..self.decoder.stats
+            fixes: self.input.epoch_stats().epochs,
+            ..self.input.nmea_stats()
         }
     }
 

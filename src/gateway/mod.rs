@@ -203,13 +203,6 @@ impl Gateway {
         self.clock.take_events()
     }
 
-    /// Re-evaluates the mode at `t` (a source may have timed out).
-    pub fn update_mode(&mut self, t: Timestamp) {
-        if let Some(v) = &mut self.vision {
-            v.update(t);
-        }
-    }
-
     fn period_ns(&self) -> i64 {
         1_000_000_000 / i64::from(self.cfg.rate_hz.max(1))
     }

@@ -163,7 +163,7 @@ fn fast_receiver_is_decimated_to_the_output_rate() {
         core.tick(t, &mut out);
     }
     assert!((4..=6).contains(&out.len()), "{} cycles in 5 s", out.len());
-    assert!(core.gateway.stats.decimated > 30);
+    assert!(core.gateway_stats().decimated > 30);
 }
 
 #[test]
@@ -365,5 +365,5 @@ fn a_slow_receiver_across_midnight_and_a_leap_second_keeps_its_times() {
     for t in ["235958.00", "235959.00", "235960.00", "000000.00"] {
         assert!(times.contains(&t.to_string()), "{t} missing: {times:?}");
     }
-    assert_eq!(core.gateway.stats.time_jumps, 0);
+    assert_eq!(core.gateway_stats().time_jumps, 0);
 }

@@ -6,13 +6,15 @@
 
 pub mod checksum;
 pub mod emit;
+pub mod epochs;
 pub mod fix;
 pub mod framer;
 pub mod parse;
 mod repair;
 
 pub use emit::{EmitConfig, FixKind, NmeaVersion, OutputFix, OutputSigma, SentenceSet, Talker};
-pub use fix::{FixAccumulator, FixQuality, GpsFix, GstSigma};
+pub use epochs::EpochDecoder;
+pub use fix::{EpochStats, FixAccumulator, FixQuality, GpsFix, GstSigma};
 pub use framer::{Framer, RawSentence};
 pub use parse::{parse_sentence, Body, Sentence, SentenceKind};
 

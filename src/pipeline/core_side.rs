@@ -77,7 +77,7 @@ impl CoreSide {
                 self.snapshot.landmarks = e.landmarks;
                 self.snapshot.frame_ms = e.frame_ms;
             }
-            core.gateway.on_frame(n.t, n.estimate, now);
+            core.on_frame(n.t, n.estimate, now);
         }
     }
 
@@ -92,7 +92,7 @@ impl CoreSide {
             }
             v.send_fix(f);
         }
-        for t in core.gateway.take_transitions() {
+        for t in core.take_transitions() {
             let had_gps = matches!(t.from, Mode::Fused | Mode::Gps);
             if had_gps && matches!(t.to, Mode::Vision | Mode::Predicting | Mode::None) {
                 self.outages += 1;
@@ -108,7 +108,7 @@ impl CoreSide {
 
     pub(super) fn on_cycle(&mut self, core: &GatewayCore, c: &OutputCycle) {
         let s = &mut self.snapshot;
-        s.mode = core.gateway.mode();
+        s.mode = core.mode();
         s.last_cycle = Some(SnapshotFix {
             kind: format!("{:?}", c.fix.kind).to_lowercase(),
             lat_deg: c.fix.lat_deg,

@@ -158,25 +158,6 @@ impl Grid {
         ns.chain(ew).collect()
     }
 
-    /// The segments meeting at `n`.
-    pub fn segments_at(&self, n: Node) -> Vec<SegmentId> {
-        let [i, j] = n;
-        let mut v = Vec::with_capacity(4);
-        if j > 0 {
-            v.push(SegmentId::Ns { i, j: j - 1 });
-        }
-        if j < self.rows() {
-            v.push(SegmentId::Ns { i, j });
-        }
-        if i > 0 {
-            v.push(SegmentId::Ew { i: i - 1, j });
-        }
-        if i < self.columns() {
-            v.push(SegmentId::Ew { i, j });
-        }
-        v
-    }
-
     /// Block `[bi, bj]` between streets `bi`, `bi + 1` and `bj`, `bj + 1`, kerb to kerb.
     pub fn block_rect(&self, b: [u32; 2]) -> Rect {
         let lo = self.node_rect([b[0], b[1]]);

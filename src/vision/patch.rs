@@ -20,8 +20,6 @@ pub use super::search::{
 };
 use super::GrayImage;
 
-/// Default patch side, pixels (odd, so the patch has a centre pixel; the thesis used 10 × 10).
-pub const DEFAULT_PATCH_SIZE: u32 = 11;
 /// Largest supported patch side.
 pub const MAX_PATCH_SIZE: u32 = 63;
 /// The NSSD of anti-correlated patches, also given to flat patches (never a match).

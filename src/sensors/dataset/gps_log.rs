@@ -7,7 +7,7 @@
 
 use super::text::read_text;
 use super::DatasetError;
-use crate::nmea::{Decoder, FixAccumulator, GpsFix, NmeaStats};
+use crate::nmea::{EpochDecoder, GpsFix, NmeaStats};
 use crate::time::Timestamp;
 use chrono::{Duration, NaiveDateTime};
 use std::path::Path;
@@ -37,20 +37,7 @@ pub const OUTAGE_GAP_FACTOR: f64 = 2.5;
 impl GpsLog {
     /// Decodes raw NMEA bytes (checksums required; bad lines counted in [`GpsLog::stats`]).
     pub fn decode(bytes: &[u8], utc_start: NaiveDateTime) -> Self {
-        let mut dec = Decoder::new(false);
-        let mut acc = FixAccumulator::new();
-        let mut raw: Vec<GpsFix> = Vec::new();
-        dec.push(bytes, |r| {
-            if let Ok(s) = r {
-                acc.push(&s, Timestamp::default(), &mut raw);
-            }
-        });
-        dec.finish(|r| {
-            if let Ok(s) = r {
-                acc.push(&s, Timestamp::default(), &mut raw);
-            }
-        });
-        raw.extend(acc.flush());
+        let (raw, decoded, _) = EpochDecoder::decode_all(bytes, false);
         let mut fixes: Vec<TimedFix> = Vec::with_capacity(raw.len());
         let mut untimed = 0;
         for mut fix in raw {
@@ -64,7 +51,7 @@ impl GpsLog {
         }
         let stats = NmeaStats {
             fixes: fixes.iter().filter(|f| f.fix.valid).count() as u64,
-            ..dec.stats
+            ..decoded
         };
         Self {
             fixes,

@@ -2,9 +2,8 @@ use super::nmea_out::{epoch_lines, receiver_emit_config};
 use super::stats::ErrorStats;
 use super::*;
 use crate::geo::{LocalTangentPlane, Wgs84};
-use crate::nmea::{Decoder, FixAccumulator, GpsFix};
+use crate::nmea::EpochDecoder;
 use crate::sim::grid::Grid;
-use crate::time::Timestamp;
 
 fn run(name: &str) -> (Scenario, City, Route, GpsTrack) {
     let sc = Scenario::builtin(name).expect("shipped").expect("valid");
@@ -209,16 +208,8 @@ fn nmea_round_trips_through_our_parser() {
             text.push_str(&l);
         }
     }
-    let mut dec = Decoder::new(false);
-    let mut acc = FixAccumulator::new();
-    let mut fixes: Vec<GpsFix> = Vec::new();
-    dec.push(text.as_bytes(), |s| {
-        if let Ok(s) = s {
-            acc.push(&s, Timestamp::from_ns(0), &mut fixes);
-        }
-    });
-    fixes.extend(acc.flush());
-    assert_eq!(dec.stats.bad(), 0, "{:?}", dec.stats);
+    let (fixes, stats, _) = EpochDecoder::decode_all(text.as_bytes(), false);
+    assert_eq!(stats.bad(), 0, "{stats:?}");
     assert_eq!(fixes.len(), 400);
     let mut valid = 0;
     let mut prev_valid = true;
