@@ -17,7 +17,7 @@ the detectors alternating for --rounds rounds (smallest median per image kept).
 
 Run (from the repository root, venv with opencv-python-headless and numpy):
   cargo build --release --example sift_dump
-  /work/scratch/venv-cv/bin/python tools/sift-compare/compare.py [--upsample-too] [--coarse-too]
+  VENV/bin/python tools/sift-compare/compare.py [--upsample-too] [--coarse-too]
       [--native]
 Prints a table, then a last line of JSON.
 """
@@ -255,7 +255,8 @@ def main():
     target = os.environ.get("CARGO_TARGET_DIR", os.path.join(root, "target"))
     ap.add_argument("--bin", default=os.path.join(target, "release", "examples", "sift_dump"),
                     help="sift_dump binary (default: $CARGO_TARGET_DIR or ./target, release)")
-    ap.add_argument("--scratch", default="/work/scratch/sift-compare")
+    ap.add_argument("--scratch", default=os.path.join(target, "sift-compare"),
+                    help="images, CSVs and timings (default: the target dir's sift-compare/)")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=2, help="timing rounds, detectors alternating")
     ap.add_argument("--upsample-too", action="store_true", help="also our up-sampled first octave")
