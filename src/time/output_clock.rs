@@ -151,6 +151,11 @@ pub struct OutputClock {
     cadence_ns: Option<i64>,
     /// The anchor is the latest epoch (no held epoch since).
     anchor_is_latest: bool,
+    /// The epoch of the current timeline that arrived soonest after its own time (the smallest
+    /// `t − utc`): the receiver's latency without its jitter. Two windows of
+    /// [`FASTEST_WINDOW_NS`] (this one and the one before), so that the drift between the
+    /// monotonic clock and the receiver's (≤ 50 ppm: 3 ms a minute) does not build up.
+    fastest: Fastest,
     last_out: Option<NaiveDateTime>,
     /// The next stamp may be earlier than the last one: the timeline was moved back on purpose.
     rewound: bool,
@@ -158,6 +163,52 @@ pub struct OutputClock {
     in_jump: bool,
     events: Vec<ClockEvent>,
     pub stats: ClockStats,
+}
+
+/// Length of one window of the fastest epoch (see [`OutputClock`]'s `fastest`).
+const FASTEST_WINDOW_NS: i64 = 30_000_000_000;
+
+/// The fastest epoch of this window and of the one before.
+#[derive(Debug, Clone, Copy, Default)]
+struct Fastest {
+    current: Option<Anchor>,
+    previous: Option<Anchor>,
+    window_start: Option<Timestamp>,
+}
+
+impl Fastest {
+    fn starting_at(a: Anchor) -> Self {
+        Self {
+            current: Some(a),
+            previous: None,
+            window_start: Some(a.t),
+        }
+    }
+
+    /// `p` came sooner after its time than `q`: `t_p − utc_p < t_q − utc_q`.
+    fn sooner(p: Anchor, q: Anchor) -> bool {
+        p.t.since_ns(q.t) < delta_ns(p.utc, q.utc)
+    }
+
+    fn observe(&mut self, a: Anchor) {
+        if self
+            .window_start
+            .is_none_or(|w| a.t.since_ns(w) >= FASTEST_WINDOW_NS)
+        {
+            self.previous = self.current;
+            self.current = Some(a);
+            self.window_start = Some(a.t);
+        } else if self.current.is_none_or(|c| Self::sooner(a, c)) {
+            self.current = Some(a);
+        }
+    }
+
+    fn best(&self) -> Option<Anchor> {
+        match (self.current, self.previous) {
+            (Some(c), Some(p)) if Self::sooner(p, c) => Some(p),
+            (c, p) => c.or(p),
+        }
+    }
 }
 
 fn delta_ns(later: NaiveDateTime, earlier: NaiveDateTime) -> i64 {
@@ -174,6 +225,7 @@ impl OutputClock {
             suspect: None,
             cadence_ns: None,
             anchor_is_latest: false,
+            fastest: Fastest::default(),
             last_out: None,
             rewound: false,
             in_jump: false,
@@ -216,6 +268,7 @@ impl OutputClock {
             }
             self.anchor = Some(new);
             self.anchor_is_latest = true;
+            self.fastest = Fastest::starting_at(new);
             return utc;
         };
         let expected = a.utc + Duration::nanoseconds(t.since_ns(a.t).max(0));
@@ -247,6 +300,7 @@ impl OutputClock {
                 trust: trust.max(a.trust),
                 ..new
             });
+            self.fastest.observe(new);
             self.anchor_is_latest = true;
             self.suspect = None;
             self.in_jump = false;
@@ -326,16 +380,18 @@ impl OutputClock {
     }
 
     /// The old timeline's time for an epoch at `t`: `utc_a + k·cadence` when the cadence is
-    /// known, `k = max(1, ⌊elapsed/cadence + ¼⌋)` (arrivals are late more often than early:
-    /// an epoch up to ¾ cadence late is still the next one), else `utc_a + elapsed`.
+    /// known, else `utc_a + elapsed`. `k = max(1, ⌊(u − utc_a) / cadence⌋)` with
+    /// `u = utc_f + (t − t_f)` the time the epoch would have if it had come as soon after it as
+    /// the fastest epoch `f` of the timeline: an epoch is never earlier than that, and later by
+    /// the receiver's jitter only, so `k` is exact while the jitter stays under one cadence.
     fn on_cadence_at(&self, a: Anchor, t: Timestamp) -> NaiveDateTime {
         let elapsed = t.since_ns(a.t).max(0);
-        let on_grid = match self.cadence_ns {
-            Some(c) => {
-                let k = (elapsed as f64 / c as f64 + 0.25).floor().max(1.0) as i64;
-                k.saturating_mul(c)
+        let on_grid = match (self.cadence_ns, self.fastest.best()) {
+            (Some(c), Some(f)) => {
+                let u_from_a = delta_ns(f.utc, a.utc).saturating_add(t.since_ns(f.t));
+                (u_from_a / c).max(1).saturating_mul(c)
             }
-            None => elapsed,
+            _ => elapsed,
         };
         a.utc + Duration::nanoseconds(on_grid)
     }
@@ -349,6 +405,7 @@ impl OutputClock {
         }
         self.anchor = Some(new);
         self.anchor_is_latest = true;
+        self.fastest = Fastest::starting_at(new);
         self.suspect = None;
         self.in_jump = false;
     }
