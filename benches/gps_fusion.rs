@@ -75,7 +75,9 @@ fn state() -> (GpsFusion, HighLevel, f64) {
         });
         let e = estimate(t, &local, h);
         let mut frame = front.on_estimate(&e);
-        fusion.on_estimate(&e, &mut front, &mut frame);
+        fusion
+            .on_estimate(&e, &front, &frame)
+            .apply(&e, &mut front, &mut frame);
     }
     (fusion, front, t)
 }
@@ -114,7 +116,9 @@ fn bench(c: &mut Criterion) {
                     Some(handover(&Pose2::new(0.0, 10.0, 0.0))),
                 );
                 let mut frame = front.on_estimate(&e);
-                fusion.on_estimate(&e, &mut front, &mut frame);
+                fusion
+                    .on_estimate(&e, &front, &frame)
+                    .apply(&e, &mut front, &mut frame);
                 black_box(frame.world_from_vehicle)
             },
             BatchSize::SmallInput,

@@ -139,6 +139,7 @@ fn main() {
             )),
             pacing,
             name: "simulator city-loop".into(),
+            estimator: navgate::slam::EstimatorConfig::default(),
         });
     }
     let stop = shutdown.clone();
@@ -274,7 +275,7 @@ fn main() {
         percentile(&input_jitter_ms, 0.99)
     );
     let vision = summary.vision.as_ref().map(|v| {
-        serde_json::json!({"frames": v.slam.frames, "frames_dropped": v.frames_dropped, "fused": v.slam.gps.fused, "kinds": summary.gateway})
+        serde_json::json!({"frames": v.slam.estimator.frames, "frames_dropped": v.frames_dropped, "fused": v.slam.estimator.gps.fused, "kinds": summary.gateway})
     });
     if let Some(v) = &vision {
         println!("with the SLAM: {v}");

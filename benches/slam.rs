@@ -1,7 +1,8 @@
 //! Low-level SLAM frame time on one core (release build), on rendered city drives.
 //!
 //! Renders (once, cached in `target/bench-data/`) 40 s of `city-loop` at 320x240 and 640x480
-//! with `navgate sim`, decodes every frame into memory, then steps [`LowLevel`] over them and
+//! with `navgate sim`, decodes every frame into memory, then steps the estimator
+//! ([`Estimator`]: the low level alone, and under the high level with its graph inline) and
 //! reports the median and 99th percentile of the frame time and the per-task medians beside the
 //! thesis's own (table 6.2 region: 25 ms per frame at 320x240 on a 2 GHz laptop; measurement
 //! 3 ms, update 5 ms, feature initialisation 7 ms). Each configuration runs the whole sequence
@@ -12,8 +13,12 @@
 //! Run: `cargo bench --bench slam`. `SLAM_BENCH_ONLY=320` (or `640`) runs one resolution;
 //! `SLAM_BENCH_OPTIONS=1` also times the options (pixel measurement, affine warp, no warp).
 
-use navgate::sensors::dataset::{FrameSource, OursSource, StereoFrame};
-use navgate::slam::{LowLevel, LowLevelConfig, MeasurementModel, PatchWarp, TaskTimes};
+use navgate::sensors::dataset::OursSource;
+use navgate::sensors::{FrameSource, StereoFrame};
+use navgate::slam::estimator::run_inline;
+use navgate::slam::{
+    Estimator, EstimatorConfig, LowLevelConfig, MeasurementModel, PatchWarp, TaskTimes,
+};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -48,17 +53,22 @@ fn p99(v: &mut [f64]) -> f64 {
     v[((0.99 * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
 }
 
-fn run(name: &str, src: &OursSource, frames: &[StereoFrame], cfg: &LowLevelConfig) {
+fn run(name: &str, src: &OursSource, frames: &[StereoFrame], cfg: &EstimatorConfig) {
     let mut times: Vec<TaskTimes> = Vec::new();
     let mut landmarks = 0usize;
     let mut measured = 0usize;
     for pass in 0..2 {
-        let mut slam = LowLevel::new(*src.rig(), cfg.clone(), src.dashboard_rows());
+        let (mut slam, mut topo) =
+            Estimator::new(*src.rig(), cfg, src.dashboard_rows()).expect("a valid config");
         times.clear();
         landmarks = 0;
         measured = 0;
         for f in frames {
-            let e = slam.step(&f.left, &f.right, f.t.as_secs_f64());
+            let r = slam.step(&f.left, &f.right, f.t.as_secs_f64());
+            if let Some(topo) = topo.as_mut() {
+                run_inline(&mut slam, topo, r.jobs);
+            }
+            let e = r.local;
             if pass == 1 {
                 times.push(e.times);
                 landmarks += e.landmarks.len();
@@ -113,8 +123,15 @@ fn main() {
         while let Some(f) = src.next_frame() {
             frames.push(f.expect("frame"));
         }
-        let base = LowLevelConfig::default();
-        run(&format!("{res} default"), &src, &frames, &base);
+        let alone = EstimatorConfig::new(false, false);
+        let base = alone.lowlevel.clone();
+        run(&format!("{res} default"), &src, &frames, &alone);
+        run(
+            &format!("{res} under the high level"),
+            &src,
+            &frames,
+            &EstimatorConfig::new(true, false),
+        );
         if options {
             let variants = [
                 (
@@ -139,7 +156,11 @@ fn main() {
                     },
                 ),
             ];
-            for (name, cfg) in variants {
+            for (name, lowlevel) in variants {
+                let cfg = EstimatorConfig {
+                    lowlevel,
+                    ..alone.clone()
+                };
                 run(&format!("{res} {name}"), &src, &frames, &cfg);
             }
         }

@@ -5,6 +5,7 @@
 
 use crate::gateway::GatewayConfig;
 use crate::nmea::{EmitConfig, NmeaVersion, SentenceSet, Talker};
+use crate::slam::EstimatorConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -39,6 +40,49 @@ pub enum ConfigError {
     },
     #[error("environment variable {var}: {message}")]
     Env { var: String, message: String },
+    #[error("{0}")]
+    Estimator(String),
+}
+
+impl ConfigError {
+    /// A field error of [`Config::estimator`] told where the key came from.
+    fn with_origin(self, origin: &str) -> Self {
+        match self {
+            ConfigError::Field { key, message, .. } => ConfigError::Field {
+                origin: origin.to_string(),
+                key,
+                message,
+            },
+            ConfigError::Estimator(m) => ConfigError::Estimator(format!("{origin}: {m}")),
+            e => e,
+        }
+    }
+}
+
+/// `base` with the keys of `keys` (the config's `[section]`) applied, each replacing the
+/// value of the same key; an unknown key or a value of the wrong type names `section.key`.
+fn with_keys<T>(base: &T, keys: &toml::Table, section: &str) -> Result<T, ConfigError>
+where
+    T: Serialize + serde::de::DeserializeOwned,
+{
+    let field = |key: String, message: String| ConfigError::Field {
+        origin: String::new(),
+        key: format!("{section}.{key}"),
+        message,
+    };
+    let mut table = toml::Table::try_from(base).map_err(|e| field(String::new(), e.to_string()))?;
+    for (key, value) in keys {
+        if !table.contains_key(key) {
+            let known: Vec<&str> = table.keys().map(String::as_str).collect();
+            return Err(field(
+                key.clone(),
+                format!("unknown key; known: {}", known.join(", ")),
+            ));
+        }
+        table.insert(key.clone(), value.clone());
+    }
+    serde_path_to_error::deserialize(toml::Value::Table(table))
+        .map_err(|e| field(e.path().to_string(), e.into_inner().to_string()))
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -48,6 +92,13 @@ pub struct Config {
     pub camera: CameraConfig,
     pub output: OutputConfig,
     pub log: LogConfig,
+    /// The SLAM's low level: any key of [`crate::slam::LowLevelConfig`] (checked by
+    /// [`Config::estimator`] at load).
+    #[serde(default)]
+    pub slam: toml::Table,
+    /// The GPS fusion: any key of [`crate::slam::gps::GpsConfig`].
+    #[serde(default)]
+    pub fusion: toml::Table,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -120,7 +171,7 @@ pub struct LogConfig {
     pub level: String,
 }
 
-const SECTIONS: [&str; 4] = ["gps", "camera", "output", "log"];
+const SECTIONS: [&str; 6] = ["gps", "camera", "output", "log", "slam", "fusion"];
 
 /// Deep-merges `over` into `base` (tables merge key by key; other values replace).
 fn merge(base: &mut toml::Table, over: toml::Table) {
@@ -207,6 +258,9 @@ impl Config {
             let (section, key) = dotted.split_once('.').unwrap_or(("", dotted));
             set(&mut table, section, key, text);
         }
+        if !overrides.is_empty() {
+            origin = format!("{origin} + command line");
+        }
         let cfg: Config =
             serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
                 let key = e.path().to_string();
@@ -217,6 +271,25 @@ impl Config {
                 }
             })?;
         cfg.validate()?;
+        cfg.estimator(true, true)
+            .map_err(|e| e.with_origin(&origin))?;
+        Ok(cfg)
+    }
+
+    /// The estimator's configuration: the thesis's defaults for the levels that run
+    /// ([`EstimatorConfig::new`]) with `[slam]` applied to the low level and `[fusion]` to the
+    /// GPS fusion; an unknown key, a value of the wrong type or outside what is allowed is an
+    /// error naming `slam.KEY` or `fusion.KEY`.
+    pub fn estimator(
+        &self,
+        high_level: bool,
+        fuse_gps: bool,
+    ) -> Result<EstimatorConfig, ConfigError> {
+        let mut cfg = EstimatorConfig::new(high_level, fuse_gps);
+        cfg.lowlevel = with_keys(&cfg.lowlevel, &self.slam, "slam")?;
+        cfg.fusion = with_keys(&cfg.fusion, &self.fusion, "fusion")?;
+        cfg.validate()
+            .map_err(|e| ConfigError::Estimator(e.to_string()))?;
         Ok(cfg)
     }
 

@@ -20,21 +20,33 @@
 //!   and the GPS fusion at both levels.
 //! - [`sim`]: the simulated city (scenarios, city builder, route, renderer, GPS error model;
 //!   [`sim::world::SimWorld`] renders any frame of a drive).
-//! - [`eval`]: scoring a run against ground truth (errors, ATE, drift, outages, report).
+//! - [`drive`]: the value types of a recorded or simulated drive that the core, the evaluation
+//!   and the edge share: ground truth ([`drive::GroundTruth`]), the receiver's log
+//!   ([`drive::GpsLog`], decoded from bytes), a run's trajectory rows ([`drive::TrajectoryRow`]).
+//! - [`eval`]: scoring a run against ground truth (errors, ATE, drift, outages, report); takes
+//!   the dataset as [`drive`] values (its own file part reads the run's CSVs and writes the
+//!   report).
 //!
 //! Edge (I/O, threads):
 //! - [`config`]: embedded commented defaults → file → `NAVGATE_*` env → CLI flags.
 //! - [`sensors`]: GPS byte sources (serial, pty, FIFO, file) with reconnect; frame sources
-//!   behind `FrameSource` (dataset readers for KITTI, EuRoC and ours, the live simulator camera,
-//!   V4L2) and the camera capture thread; the simulator's dataset writer.
+//!   behind [`sensors::FrameSource`] (the live simulator camera, V4L2, and the dataset readers
+//!   for KITTI, EuRoC and ours, which add their recordings as [`sensors::dataset::Dataset`]) and
+//!   the camera capture thread; the simulator's dataset writer.
+//! - [`serial`]: the serial-port helpers the GPS input and the navigator port share (allowed
+//!   bauds, raw 8N1 termios).
 //! - [`outputs`]: the navigator port: non-blocking writes that drop stale sentences.
 //! - [`pipeline`]: the only place that wires sources → camera, SLAM and core threads → sinks.
 //! - [`cli`]: the command-line contract (`navgate run|demo|nmea check|sim|replay|eval|posegraph`).
+//!
+//! Dependencies point inward: no core module imports an edge module (`tests/run-all.sh` checks
+//! it), `outputs` imports neither `sensors` nor `eval`, and `eval` does not import `sensors`.
 #![warn(clippy::unwrap_used)]
 
 pub mod camera;
 pub mod cli;
 pub mod config;
+pub mod drive;
 pub mod eval;
 pub mod gateway;
 pub mod geo;
@@ -43,6 +55,7 @@ pub mod outputs;
 pub mod pipeline;
 pub mod rng;
 pub mod sensors;
+pub mod serial;
 pub mod sim;
 pub mod slam;
 pub mod time;

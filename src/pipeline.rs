@@ -34,10 +34,10 @@ use crate::config::Config;
 use crate::gateway::{replay, GatewayCore, GatewayStats, OutputCycle, ReplayEvent};
 use crate::nmea::NmeaStats;
 use crate::outputs::nmea_port::{Cycle, NmeaOutput, OutputCounters, OutputTarget};
-use crate::sensors::dataset::FrameSource;
 use crate::sensors::gps_serial::{spawn_gps_reader, GpsInputSpec, SourceEvent};
-use crate::slam::highlevel::HighLevelFrame;
-use crate::slam::{LocalEstimate, LowLevel};
+use crate::sensors::FrameSource;
+use crate::slam::topo::{SiftOutcome, Topo};
+use crate::slam::{Estimator, FrameResult};
 use crate::time::Timestamp;
 use crate::vision::GrayImage;
 use std::path::PathBuf;
@@ -54,7 +54,7 @@ const REPLAY_SEND_TIMEOUT: Duration = Duration::from_secs(2);
 
 mod graph_worker;
 mod live_slam;
-pub use graph_worker::{GraphWorker, HighLevelRun, GRAPH_QUEUE};
+pub use graph_worker::{GraphPacing, GraphWorker, GRAPH_QUEUE, REPLAY_LAG_FRAMES};
 mod core_side;
 mod vision_stage;
 use core_side::CoreSide;
@@ -72,6 +72,10 @@ pub enum PipelineError {
     Thread(&'static str, std::io::Error),
     #[error("GPS input {0} is a log file: with a camera the GPS must be live (a serial port, pty or FIFO); log files are replayed only in pass-through (camera.source = \"none\")")]
     FileWithCamera(PathBuf),
+    #[error("SLAM: {0}")]
+    Estimator(#[from] crate::slam::EstimatorError),
+    #[error("the daemon's SLAM needs the high level (it fuses the fixes into its fingerprints)")]
+    NoHighLevel,
     #[error("cannot read {path}: {source}")]
     Read {
         path: PathBuf,
@@ -324,18 +328,16 @@ pub struct ReplayCounts {
 
 /// Offline replay, as fast as the machine goes: a `navgate-frames` thread decodes the dataset's
 /// frames into a bounded queue (blocking: a replay drops nothing) and the calling thread runs
-/// `slam` on each, so PNG decoding never counts in the SLAM's frame time. `on_estimate` sees (with the left image)
-/// every estimate in frame order.
-///
-/// With `high`, each estimate goes to the high level, its requests to the graph worker, a
-/// hand-over it asks for to `slam`, and the worker's corrections back to it; `on_estimate`
-/// then also gets the frame's [`HighLevelFrame`].
+/// the estimator on each, so PNG decoding never counts in the SLAM's frame time; with the high
+/// level its graph runs on a `navgate-graph` worker in lockstep ([`GraphPacing::Lockstep`]: the
+/// same numbers on every run). `on_frame` sees every frame's result, with the left image, in
+/// frame order; the SIFT outcomes and the final graph are returned.
 pub fn replay_dataset(
     mut source: Box<dyn FrameSource>,
-    slam: &mut LowLevel,
-    mut high: Option<&mut HighLevelRun>,
-    mut on_estimate: impl FnMut(&LocalEstimate, &GrayImage, Option<(&HighLevelFrame, &HighLevelRun)>),
-) -> Result<ReplayCounts, PipelineError> {
+    estimator: &mut Estimator,
+    topo: Option<Topo>,
+    mut on_frame: impl FnMut(&FrameResult, &Estimator, &GrayImage),
+) -> Result<ReplayOutcome, PipelineError> {
     let (tx, rx) = std::sync::mpsc::sync_channel(REPLAY_FRAME_QUEUE);
     let reader = std::thread::Builder::new()
         .name("navgate-frames".into())
@@ -347,25 +349,33 @@ pub fn replay_dataset(
             }
         })
         .map_err(|e| PipelineError::Thread("frames", e))?;
-    let mut counts = ReplayCounts::default();
-    let always_refine = slam.config().track_refine;
+    let pacing = GraphPacing::Lockstep {
+        lag_frames: REPLAY_LAG_FRAMES,
+    };
+    let mut worker = topo.map(|t| GraphWorker::spawn(t, pacing)).transpose()?;
+    let mut out = ReplayOutcome::default();
+    let mut take = |news: Vec<crate::slam::topo::GraphNews>, est: &mut Estimator| {
+        for n in news {
+            out.sift.extend(est.on_graph_news(n));
+        }
+    };
     for frame in rx {
         match frame {
             Ok(f) => {
+                if let Some(w) = worker.as_mut() {
+                    take(w.news(), estimator);
+                }
                 let t_s = f.t.as_secs_f64();
-                let (estimate, frame) = step_frame(
-                    slam,
-                    high.as_deref_mut(),
-                    &f.left,
-                    &f.right,
-                    t_s,
-                    always_refine,
-                );
-                counts.frames += 1;
-                on_estimate(&estimate, &f.left, frame.as_ref().zip(high.as_deref()));
+                let mut result = estimator.step(&f.left, &f.right, t_s);
+                let jobs = std::mem::take(&mut result.jobs);
+                if let Some(w) = worker.as_mut() {
+                    w.send(jobs);
+                }
+                out.counts.frames += 1;
+                on_frame(&result, estimator, &f.left);
             }
             Err(e) => {
-                counts.bad_frames += 1;
+                out.counts.bad_frames += 1;
                 tracing::warn!("frame skipped: {e}");
             }
         }
@@ -373,49 +383,22 @@ pub fn replay_dataset(
     reader.join().map_err(|_| {
         PipelineError::Thread("frames", std::io::Error::other("frame reader panicked"))
     })?;
-    Ok(counts)
+    if let Some(w) = worker {
+        out.sift_dropped = w.sift_dropped;
+        let (topo, news) = w.finish()?;
+        take(news, estimator);
+        out.topo = Some(topo);
+    }
+    Ok(out)
 }
 
-/// One frame through both levels at dataset time `t_s`: a fix due starts a new fingerprint
-/// (fingerprints in step with the fixes), the low level steps, MLR's latest correction is
-/// applied, the high level places the vehicle, the fix is fused (its wall time kept in
-/// `gps_fix_ms`), the graph worker gets the frame's requests, and a hand-over the high level
-/// asks for is passed on. `always_refine`: the low level's own `track_refine`
-/// (`refine_without_fixes` turns it on only while no fix is being fused).
-pub fn step_frame(
-    slam: &mut LowLevel,
-    high: Option<&mut HighLevelRun>,
-    left: &GrayImage,
-    right: &GrayImage,
-    t_s: f64,
-    always_refine: bool,
-) -> (LocalEstimate, Option<HighLevelFrame>) {
-    let Some(h) = high else {
-        return (slam.step(left, right, t_s), None);
-    };
-    if h.gps.as_ref().is_some_and(|g| g.fix_due(t_s)) {
-        slam.request_handover();
-    }
-    let estimate = slam.step(left, right, t_s);
-    if let Some(c) = h.worker.latest_correction() {
-        h.front.apply_correction(&c);
-    }
-    let mut frame = h.front.on_estimate(&estimate);
-    if let Some(g) = h.gps.as_mut() {
-        let before = (g.stats.fused, g.stats.rejected, g.stats.aligning);
-        let started = std::time::Instant::now();
-        g.on_estimate(&estimate, &mut h.front, &mut frame);
-        let took_ms = started.elapsed().as_secs_f64() * 1e3;
-        if (g.stats.fused, g.stats.rejected, g.stats.aligning) != before {
-            h.gps_fix_ms.push(took_ms);
-        }
-        if g.config().refine_without_fixes {
-            slam.set_track_refine(always_refine || !g.fused_recently(t_s));
-        }
-    }
-    h.worker.send(&frame.requests, left, right);
-    if frame.request_handover {
-        slam.request_handover();
-    }
-    (estimate, Some(frame))
+/// What a dataset replay leaves besides its frames' results.
+#[derive(Default)]
+pub struct ReplayOutcome {
+    pub counts: ReplayCounts,
+    /// The final graph (MLR converged), with the high level.
+    pub topo: Option<Topo>,
+    /// Every SIFT fingerprint's outcome, in order.
+    pub sift: Vec<SiftOutcome>,
+    pub sift_dropped: usize,
 }

@@ -5,7 +5,7 @@ mod dataset_fixture;
 
 use dataset_fixture::{fresh_dir, gps_nmea, ground_truth, pattern, write_ours};
 use navgate::sensors::dataset::{
-    open_dataset, write_gray_png, DatasetError, DatasetLayout, EurocSource, FrameSource,
+    open_dataset, write_gray_png, Dataset, DatasetError, DatasetLayout, EurocSource,
 };
 use std::path::Path;
 
@@ -297,7 +297,7 @@ trait NthError {
     fn nth_error(&mut self, n: usize) -> String;
 }
 
-impl NthError for Box<dyn FrameSource> {
+impl NthError for Box<dyn Dataset> {
     fn nth_error(&mut self, n: usize) -> String {
         for _ in 0..n {
             self.next_frame().expect("frame").expect("loads");

@@ -4,10 +4,10 @@ mod dataset_fixture;
 
 use dataset_fixture::run::{balanced, close, dataset, row, run_from, score, times};
 use dataset_fixture::{fresh_dir, gps_nmea, ground_truth, ltp};
-use navgate::eval::{
-    run_eval, trajectory_from_gps_log, write_trajectory_csv, Source, TrajectoryRow,
-};
-use navgate::sensors::dataset::{open_dataset, GroundTruth};
+use navgate::cli::eval_dataset;
+use navgate::drive::{GroundTruth, Source, TrajectoryRow};
+use navgate::eval::{trajectory_from_gps_log, write_trajectory_csv, RunInput};
+use navgate::sensors::dataset::open_dataset;
 use std::path::{Path, PathBuf};
 
 /// A 60 s drive at 10 Hz: east at 10 m/s, then a gentle left curve.
@@ -405,7 +405,7 @@ fn missing_ground_truth_and_disjoint_times_are_errors() {
         .map(|k| row(100.0 + f64::from(k), [0.0, 0.0], Source::Gps))
         .collect();
     write_trajectory_csv(&run.join("trajectory.csv"), &late).expect("run");
-    let e = run_eval(&data, &run, None)
+    let e = eval_dataset(&data, RunInput::Dir(&run), None)
         .expect_err("no overlap")
         .to_string();
     assert!(
@@ -413,7 +413,7 @@ fn missing_ground_truth_and_disjoint_times_are_errors() {
         "{e}"
     );
     std::fs::remove_file(data.join("groundtruth.csv")).expect("rm");
-    let e = run_eval(&data, &run, None)
+    let e = eval_dataset(&data, RunInput::Dir(&run), None)
         .expect_err("no ground truth")
         .to_string();
     assert!(e.contains("no ground truth"), "{e}");

@@ -1,7 +1,8 @@
 //! `navgate sim` end to end (the written dataset read back by our own dataset reader), and the
 //! GPS error model calibrated against a real phone drive.
 
-use navgate::sensors::dataset::{png_size, FrameSource, OursSource};
+use navgate::sensors::dataset::{png_size, Dataset, OursSource};
+use navgate::sensors::FrameSource;
 use navgate::sim::city::City;
 use navgate::sim::gps_model::simulate;
 use navgate::sim::gps_model::stats::ErrorStats;

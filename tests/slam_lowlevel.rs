@@ -2,7 +2,9 @@
 //! (all black, all white, frozen, wrong size) flag it lost without corrupting the filter, and it
 //! recovers when texture returns.
 
-use navgate::sensors::dataset::{FrameSource, GroundTruth, OursSource, StereoFrame};
+use navgate::drive::GroundTruth;
+use navgate::sensors::dataset::{Dataset, OursSource};
+use navgate::sensors::{FrameSource, StereoFrame};
 use navgate::slam::{LocalEstimate, LowLevel, LowLevelConfig};
 use navgate::vision::GrayImage;
 use std::path::{Path, PathBuf};
@@ -373,7 +375,7 @@ fn replay_cli_writes_trajectory_timing_overlays_and_a_json_line() {
         .expect("runs");
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
-    assert!(err.contains("gps.uere_95_m = -2"), "{err}");
+    assert!(err.contains("fusion.uere_95_m = -2"), "{err}");
 }
 
 /// The default (`--loops on`) on the 12 s drive (92 m, one turn): nodes every 10 m of sub-map, the turn's

@@ -122,8 +122,8 @@ fn navigator_output(nmea_out: Option<&str>, baud: u32) -> anyhow::Result<(Output
         Err(_) => path.display().to_string(),
     };
     // Raw, so a reader sees our bytes as sent (no CR/LF translation, no echo).
-    if let Some(speed) = crate::sensors::baud_rate(baud) {
-        crate::sensors::make_raw_tty(&out_pty.slave, speed)
+    if let Some(speed) = crate::serial::baud_rate(baud) {
+        crate::serial::make_raw_tty(&out_pty.slave, speed)
             .context("setting the navigator pty raw")?;
     }
     // Keep the slave open so the pty lives while no navigator is attached.
@@ -222,6 +222,7 @@ fn demo_scenario(args: DemoArgs) -> anyhow::Result<ExitCode> {
             source: Box::new(camera),
             pacing,
             name: format!("simulator {}", sc.scenario.name),
+            estimator: cfg.estimator(true, true)?,
         }),
         snapshot: snapshot.clone(),
     };

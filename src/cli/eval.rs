@@ -1,10 +1,47 @@
 //! `navgate eval DATASET --run RUNDIR|--baseline raw-gps|dead-reckoning [--report DIR]`: a run scored against the dataset's ground
 //! truth; a short summary, then one JSON object on the last line.
+//!
+//! The edge of the evaluation: [`eval_dataset`] opens the dataset and hands its ground truth and
+//! GPS log to [`crate::eval::run_eval`] as values.
 
 use super::EvalArgs;
-use crate::eval::{run_eval_input, RunInput};
+use crate::eval::{run_eval, DatasetTruth, EvalError, EvalReport, RunInput};
+use crate::sensors::dataset::{open_dataset, DatasetError};
 use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// Errors of [`eval_dataset`]: the dataset's, or the evaluation's.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalDatasetError {
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    #[error("{path}: the dataset has no ground truth to score against")]
+    NoGroundTruth { path: PathBuf },
+    #[error(transparent)]
+    Eval(#[from] EvalError),
+}
+
+/// Opens `dataset`, reads its ground truth (and GPS log), and scores `input` against them
+/// ([`run_eval`]); returns the report and the folder its files went to.
+pub fn eval_dataset(
+    dataset: &Path,
+    input: RunInput<'_>,
+    report_dir: Option<&Path>,
+) -> Result<(EvalReport, PathBuf), EvalDatasetError> {
+    let source = open_dataset(dataset)?;
+    let ground_truth = source
+        .ground_truth()
+        .ok_or_else(|| EvalDatasetError::NoGroundTruth {
+            path: dataset.to_path_buf(),
+        })?;
+    let truth = DatasetTruth {
+        path: dataset,
+        ground_truth,
+        gps_log: source.gps_log(),
+    };
+    Ok(run_eval(truth, input, report_dir)?)
+}
 
 pub(super) fn eval(args: EvalArgs) -> anyhow::Result<ExitCode> {
     let input = match (&args.run, args.baseline) {
@@ -12,7 +49,7 @@ pub(super) fn eval(args: EvalArgs) -> anyhow::Result<ExitCode> {
         (None, Some(b)) => RunInput::Baseline(b),
         (None, None) => anyhow::bail!("give --run RUNDIR or --baseline NAME"),
     };
-    let (report, out_dir) = run_eval_input(&args.dataset, input, args.report.as_deref())?;
+    let (report, out_dir) = eval_dataset(&args.dataset, input, args.report.as_deref())?;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let e = &report.errors;

@@ -6,11 +6,11 @@ mod demo;
 mod eval;
 mod posegraph;
 mod replay;
-mod replay_gps;
 mod run;
 mod sd_notify;
 mod sim;
 
+pub use eval::{eval_dataset, EvalDatasetError};
 pub use sim::sim_world;
 
 use clap::{Parser, Subcommand};
@@ -142,16 +142,21 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "N")]
     pub min_visible: Option<usize>,
     /// Any low-level parameter, as TOML (`--slam pixel_sigma=0.5 --slam init_depth_m=[3,40]`);
-    /// keys are those of `slam::LowLevelConfig`, applied after the other flags.
+    /// keys are those of `slam::LowLevelConfig` (the config's `[slam]`), applied after the
+    /// other flags.
     #[arg(long, value_name = "KEY=VALUE")]
     pub slam: Vec<String>,
     /// Any GPS fusion parameter with `--gps on`, as TOML (`--fusion gate_chi2=0 --fusion
-    /// 'heading="kalman"'`); keys are those of `slam::gps::GpsConfig`.
+    /// 'heading="kalman"'`); keys are those of `slam::gps::GpsConfig` (the config's `[fusion]`).
     #[arg(long, value_name = "KEY=VALUE")]
     pub fusion: Vec<String>,
-    /// Print progress on stderr.
+    /// Print progress on stderr even when it is not a terminal (on a terminal it always is).
     #[arg(long)]
     pub progress: bool,
+    /// The daemon's config file: its `[slam]` and `[fusion]` sections configure the estimator
+    /// (then `NAVGATE_SLAM_*`/`NAVGATE_FUSION_*`, then the flags).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
     /// Write every N-th frame's debug overlay (red measured, blue failed, yellow not visible)
     /// as RUNDIR/overlay/FRAME.png.
     #[arg(long, value_name = "N")]

@@ -32,6 +32,7 @@ pub(super) fn shutdown_on_signals() -> anyhow::Result<Arc<AtomicBool>> {
 /// The configured camera, its dataset time 0 now.
 pub(super) fn camera_input(cfg: &Config) -> anyhow::Result<Option<CameraInput>> {
     let path = &cfg.camera.path;
+    let estimator = cfg.estimator(true, true)?;
     Ok(match cfg.camera.source {
         CameraSource::None => None,
         CameraSource::Dataset => {
@@ -41,6 +42,7 @@ pub(super) fn camera_input(cfg: &Config) -> anyhow::Result<Option<CameraInput>> 
                 source,
                 pacing: Pacing::first_frame_now(cfg.camera.speed),
                 name: format!("dataset {path}"),
+                estimator: estimator.clone(),
             })
         }
         CameraSource::V4l2 => {
@@ -59,6 +61,7 @@ pub(super) fn camera_input(cfg: &Config) -> anyhow::Result<Option<CameraInput>> 
                 source: Box::new(source),
                 pacing: Pacing::live(),
                 name: format!("V4L2 {path}"),
+                estimator: estimator.clone(),
             })
         }
         CameraSource::Sim => {
@@ -70,6 +73,7 @@ pub(super) fn camera_input(cfg: &Config) -> anyhow::Result<Option<CameraInput>> 
                 source: Box::new(source),
                 pacing,
                 name: format!("simulator {path}"),
+                estimator: estimator.clone(),
             })
         }
     })

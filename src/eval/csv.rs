@@ -1,47 +1,13 @@
-//! `trajectory.csv` (read and write) and `timing.csv` (read).
+//! `trajectory.csv` (read and write; its text: [`crate::drive::trajectory`]) and `timing.csv`
+//! (read).
 //!
 //! Columns are found by header name; extra columns are ignored. Numbers are written in Rust's
 //! shortest round-trip form (so a written file reads back bit-exact); NaN is an empty field.
 
-use super::{EvalError, Source, TimingRow, TrajectoryRow};
+use super::{EvalError, TimingRow};
+use crate::drive::{trajectory_csv, Source, TrajectoryRow};
 use std::io::Write;
 use std::path::Path;
-
-/// The `trajectory.csv` header.
-pub const TRAJECTORY_HEADER: &str = "t,lat,lon,east,north,sigma_e,sigma_n,source";
-
-fn num(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v}")
-    } else {
-        String::new()
-    }
-}
-
-/// `trajectory.csv` text for `rows`.
-pub fn trajectory_csv(rows: &[TrajectoryRow]) -> String {
-    let mut s = String::with_capacity(64 * (rows.len() + 1));
-    s.push_str(TRAJECTORY_HEADER);
-    s.push('\n');
-    for r in rows {
-        let fields = [
-            r.t_s,
-            r.lat_deg,
-            r.lon_deg,
-            r.east_m,
-            r.north_m,
-            r.sigma_e_m,
-            r.sigma_n_m,
-        ];
-        for v in fields {
-            s.push_str(&num(v));
-            s.push(',');
-        }
-        s.push_str(r.source.as_str());
-        s.push('\n');
-    }
-    s
-}
 
 /// Writes `rows` to `path` as `trajectory.csv`.
 pub fn write_trajectory_csv(path: &Path, rows: &[TrajectoryRow]) -> Result<(), EvalError> {
@@ -240,6 +206,7 @@ pub fn read_timing_csv(path: &Path) -> Result<Vec<TimingRow>, EvalError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::drive::TRAJECTORY_HEADER;
 
     fn tmp(name: &str, text: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir().join(format!("navgate-evalcsv-{}", std::process::id()));

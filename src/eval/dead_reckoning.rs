@@ -7,9 +7,9 @@
 //! last two valid fixes. One row per receiver period (the median spacing of valid fixes)
 //! through missing epochs, and one at each invalid epoch.
 
-use super::{trajectory_from_gps_log, Source, TrajectoryRow};
+use super::trajectory_from_gps_log;
+use crate::drive::{GpsLog, Source, TrajectoryRow};
 use crate::geo::{Enu, LocalTangentPlane};
-use crate::sensors::dataset::GpsLog;
 use nalgebra::Vector2;
 
 /// A gap between epochs longer than this many periods gets extrapolated rows.

@@ -1,8 +1,7 @@
 //! Trajectory error figures: time matching, SE(2) alignment, error statistics, KITTI-style drift.
 //! Pure functions on horizontal positions `[east_m, north_m]`.
 
-use super::{Source, TrajectoryRow};
-use crate::sensors::dataset::GroundTruth;
+use crate::drive::{GroundTruth, Source, TrajectoryRow};
 
 /// A run row matched to the ground truth at the same time.
 #[derive(Debug, Clone, Copy, PartialEq)]

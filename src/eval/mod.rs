@@ -1,7 +1,9 @@
 //! Scoring a run against a dataset's ground truth (`navgate eval`).
 //!
 //! A run is `RUNDIR/trajectory.csv` (`t,lat,lon,east,north,sigma_e,sigma_n,source`, positions in
-//! the dataset's ground-truth frame) and optionally `RUNDIR/timing.csv` (`frame,t,total_ms,…`).
+//! the dataset's ground-truth frame; rows: [`crate::drive::TrajectoryRow`]) and optionally
+//! `RUNDIR/timing.csv` (`frame,t,total_ms,…`). The dataset's ground truth and GPS log come in as
+//! values ([`crate::drive`]): opening the dataset is the edge's (`navgate eval` in `cli`).
 //! [`metrics`] and [`outage`] compute the figures (pure), [`csv`] reads and writes the run files,
 //! [`report`] ties them together and writes the files, [`markdown`] renders `report.md` and
 //! [`plot`] draws `trajectory.svg`.
@@ -14,105 +16,15 @@ pub mod outage;
 pub mod plot;
 pub mod report;
 
-pub use csv::{read_timing_csv, read_trajectory_csv, trajectory_csv, write_trajectory_csv};
+pub use csv::{read_timing_csv, read_trajectory_csv, write_trajectory_csv};
 pub use dead_reckoning::trajectory_dead_reckoning;
 pub use metrics::{align_se2, Matched, Se2};
 pub use outage::Outage;
-pub use report::{evaluate, run_eval, run_eval_input, Baseline, EvalReport, RunInput};
+pub use report::{evaluate, run_eval, Baseline, DatasetTruth, EvalReport, RunInput};
 
+use crate::drive::{GpsLog, Source, TrajectoryRow};
 use crate::geo::{LocalTangentPlane, Wgs84};
-use crate::sensors::dataset::{DatasetError, GpsLog};
 use std::path::PathBuf;
-
-/// What produced a trajectory row (the `source` column).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Source {
-    /// The receiver's fix.
-    Gps,
-    /// GPS fused with vision.
-    Fused,
-    /// Vision only (no GPS in use).
-    Vision,
-    /// Relocalised on a stored route map.
-    Map,
-    /// Extrapolated from the last fix at constant speed and heading (the navigator baseline).
-    DeadReckoning,
-    /// No estimate.
-    None,
-}
-
-impl Source {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Gps => "gps",
-            Self::Fused => "fused",
-            Self::Vision => "vision",
-            Self::Map => "map",
-            Self::DeadReckoning => "dead-reckoning",
-            Self::None => "none",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Self> {
-        Some(match s {
-            "gps" => Self::Gps,
-            "fused" => Self::Fused,
-            "vision" => Self::Vision,
-            "map" => Self::Map,
-            "dead-reckoning" => Self::DeadReckoning,
-            "none" => Self::None,
-            _ => return None,
-        })
-    }
-
-    /// A row whose position leans on GPS (the run is then scored unaligned).
-    pub fn uses_gps(self) -> bool {
-        matches!(self, Self::Gps | Self::Fused)
-    }
-
-    /// A row produced while GPS was not in use: such rows form run-side outages.
-    pub fn is_outage(self) -> bool {
-        matches!(self, Self::Vision | Self::DeadReckoning | Self::None)
-    }
-}
-
-/// One row of `trajectory.csv`. Unknown values are NaN (written as empty fields).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TrajectoryRow {
-    /// Dataset time, seconds.
-    pub t_s: f64,
-    pub lat_deg: f64,
-    pub lon_deg: f64,
-    pub east_m: f64,
-    pub north_m: f64,
-    /// 1σ east, metres.
-    pub sigma_e_m: f64,
-    /// 1σ north, metres.
-    pub sigma_n_m: f64,
-    pub source: Source,
-}
-
-impl TrajectoryRow {
-    /// A row at `t_s` without any estimate (`source = none`, every value NaN).
-    pub fn empty(t_s: f64) -> Self {
-        Self {
-            t_s,
-            lat_deg: f64::NAN,
-            lon_deg: f64::NAN,
-            east_m: f64::NAN,
-            north_m: f64::NAN,
-            sigma_e_m: f64::NAN,
-            sigma_n_m: f64::NAN,
-            source: Source::None,
-        }
-    }
-
-    /// Whether the row carries a horizontal position.
-    pub fn has_position(&self) -> bool {
-        self.east_m.is_finite() && self.north_m.is_finite()
-    }
-}
 
 /// One row of `timing.csv`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,10 +37,6 @@ pub struct TimingRow {
 /// Errors of `navgate eval`; each names the file and, where it applies, the line and field.
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
-    #[error(transparent)]
-    Dataset(#[from] DatasetError),
-    #[error("{path}: the dataset has no ground truth to score against")]
-    NoGroundTruth { path: PathBuf },
     #[error("{path}: {cause}")]
     Io {
         path: PathBuf,

@@ -1,13 +1,12 @@
 //! GPS outages and the error inside each, against the distance travelled since it began.
 //!
 //! Outages come from two places, merged where they overlap: spans where the dataset's GPS log
-//! has no valid fix ([`GpsLog::outages_s`](crate::sensors::dataset::GpsLog::outages_s)), and
+//! has no valid fix ([`GpsLog::outages_s`](crate::drive::GpsLog::outages_s)), and
 //! spans of consecutive run rows whose source is `vision` or `none` (from the last row before
 //! them to the first row after them, both clipped to the run).
 
 use super::metrics::Matched;
-use super::TrajectoryRow;
-use crate::sensors::dataset::GroundTruth;
+use crate::drive::{GroundTruth, TrajectoryRow};
 
 /// Below this ground-truth distance an outage's error is not expressed as a % of distance.
 pub const MIN_OUTAGE_DISTANCE_M: f64 = 1.0;
@@ -126,7 +125,7 @@ pub fn outage_errors(spans: &[(f64, f64)], matched: &[Matched], gt: &GroundTruth
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::Source;
+    use crate::drive::Source;
 
     fn row(t_s: f64, source: Source) -> TrajectoryRow {
         TrajectoryRow {

@@ -1,5 +1,6 @@
 //! The evaluation: figures from ground truth + run ([`evaluate`], pure), and `navgate eval`'s
-//! files ([`run_eval`]): `report.md`, `trajectory.svg`, `outage_errors.csv`, `eval.json`.
+//! files ([`run_eval`]): `report.md`, `trajectory.svg`, `outage_errors.csv`, `eval.json`. The
+//! dataset comes in already read ([`DatasetTruth`]); `navgate eval` opens it.
 //!
 //! Alignment rule: a run with any `gps` or `fused` row is scored as it is (its frame is the
 //! dataset's, fixed by GPS); a run without one (vision-only) is first moved by the SE(2) motion
@@ -13,11 +14,9 @@ use super::metrics::{
 use super::metrics::{DriftLength, ErrorStats, Matched, Se2};
 use super::outage::{merge_spans, outage_errors, run_outages_s, Outage};
 use super::plot::{trajectory_svg, PlotInput};
-use super::{
-    trajectory_dead_reckoning, trajectory_from_gps_log, EvalError, TimingRow, TrajectoryRow,
-};
+use super::{trajectory_dead_reckoning, trajectory_from_gps_log, EvalError, TimingRow};
+use crate::drive::{GpsLog, GroundTruth, TrajectoryRow};
 use crate::geo::LocalTangentPlane;
-use crate::sensors::dataset::{open_dataset, GpsLog, GroundTruth};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -227,29 +226,28 @@ impl Baseline {
     }
 }
 
-/// `navgate eval`: reads the dataset's ground truth (and GPS log) and the run, evaluates, and
-/// writes `report.md`, `trajectory.svg`, `outage_errors.csv` and `eval.json` into `report_dir`
-/// (default: the run folder; for a baseline `DATASET/eval-<baseline>`).
-pub fn run_eval(
-    dataset: &Path,
-    run_dir: &Path,
-    report_dir: Option<&Path>,
-) -> Result<(EvalReport, PathBuf), EvalError> {
-    run_eval_input(dataset, RunInput::Dir(run_dir), report_dir)
+/// The dataset a run is scored against, already read: its folder (named in the report, and
+/// home of the baselines' reports), its ground truth and its GPS log.
+#[derive(Debug, Clone, Copy)]
+pub struct DatasetTruth<'a> {
+    pub path: &'a Path,
+    pub ground_truth: &'a GroundTruth,
+    pub gps_log: Option<&'a GpsLog>,
 }
 
-/// [`run_eval`] for any [`RunInput`].
-pub fn run_eval_input(
-    dataset: &Path,
+/// `navgate eval` once the dataset is read: reads the run (for [`RunInput::Dir`]), evaluates,
+/// and writes `report.md`, `trajectory.svg`, `outage_errors.csv` and `eval.json` into
+/// `report_dir` (default: the run folder; for a baseline `DATASET/eval-<baseline>`).
+pub fn run_eval(
+    truth: DatasetTruth<'_>,
     input: RunInput<'_>,
     report_dir: Option<&Path>,
 ) -> Result<(EvalReport, PathBuf), EvalError> {
-    let source = open_dataset(dataset)?;
-    let gt = source
-        .ground_truth()
-        .ok_or_else(|| EvalError::NoGroundTruth {
-            path: dataset.to_path_buf(),
-        })?;
+    let DatasetTruth {
+        path: dataset,
+        ground_truth: gt,
+        gps_log,
+    } = truth;
     let ltp = gt.origin().and_then(|o| LocalTangentPlane::new(o).ok());
     let (rows, timing, traj_path, run_label, default_out) = match input {
         RunInput::Dir(run_dir) => {
@@ -266,7 +264,7 @@ pub fn run_eval_input(
         }
         RunInput::Baseline(b) => {
             let gps_path = dataset.join("gps.nmea");
-            let rows = match (source.gps_log(), ltp.as_ref()) {
+            let rows = match (gps_log, ltp.as_ref()) {
                 (Some(log), Some(ltp)) => match b {
                     Baseline::RawGps => trajectory_from_gps_log(log, ltp),
                     Baseline::DeadReckoning => trajectory_dead_reckoning(log, ltp),
@@ -285,12 +283,11 @@ pub fn run_eval_input(
         }
     };
     let (t0_s, t1_s) = gt.t_range_s().unwrap_or((f64::NAN, f64::NAN));
-    let report =
-        evaluate(gt, source.gps_log(), &rows, timing.as_deref()).ok_or(EvalError::NoOverlap {
-            path: traj_path.clone(),
-            t0_s,
-            t1_s,
-        })?;
+    let report = evaluate(gt, gps_log, &rows, timing.as_deref()).ok_or(EvalError::NoOverlap {
+        path: traj_path.clone(),
+        t0_s,
+        t1_s,
+    })?;
     let out_dir = report_dir.map_or(default_out, Path::to_path_buf);
     let io = |path: &Path| {
         let path = path.to_path_buf();
@@ -305,7 +302,7 @@ pub fn run_eval_input(
         "report.md",
         &report.to_markdown(&dataset.display().to_string(), &run_label),
     )?;
-    let raw_gps = match (source.gps_log(), ltp.as_ref()) {
+    let raw_gps = match (gps_log, ltp.as_ref()) {
         (Some(log), Some(ltp)) => polylines(
             trajectory_from_gps_log(log, ltp)
                 .iter()

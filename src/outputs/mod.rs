@@ -7,7 +7,7 @@ pub mod track_nmea;
 
 pub use nmea_port::{Cycle, NmeaOutput, OutputCounters, OutputTarget};
 
-use crate::sensors::make_raw_tty;
+use crate::serial::make_raw_tty;
 use nix::fcntl::{fcntl, FcntlArg, OFlag};
 use nix::sys::termios::BaudRate;
 use std::fs::{self, File, OpenOptions};
@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 /// Errors of the output sinks.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
-    /// The configured baud rate is not one of [`crate::sensors::ALLOWED_BAUDS`].
+    /// The configured baud rate is not one of [`crate::serial::ALLOWED_BAUDS`].
     #[error(
         "unsupported navigator baud rate {baud}: allowed are 4800, 9600, 19200, 38400, 57600, 115200"
     )]
@@ -131,7 +131,7 @@ pub(crate) fn set_nonblocking(file: &File) -> io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sensors::ALLOWED_BAUDS;
+    use crate::serial::ALLOWED_BAUDS;
 
     #[test]
     fn bad_baud_message_names_value_and_allowed_set() {

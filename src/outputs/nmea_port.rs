@@ -6,7 +6,7 @@
 //! sentence ends up counted exactly once as written or dropped.
 
 use super::{open_path, retryable, set_nonblocking, Conn, OutputError};
-use crate::sensors::baud_rate;
+use crate::serial::baud_rate;
 use crate::time::Timestamp;
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender, TryRecvError, TrySendError};
 use nix::poll::{poll, PollFd, PollFlags, PollTimeout};

@@ -8,9 +8,8 @@
 //! since the row one period earlier, `v = |Δp|/Δt`, course `atan2(Δe, Δn)` clockwise from north
 //! (smoother than the receiver's and present through outages). GST σ from the row's σ.
 
-use crate::eval::{Source, TrajectoryRow};
+use crate::drive::{Source, TimedFix, TrajectoryRow};
 use crate::nmea::{EmitConfig, FixKind, OutputFix, OutputSigma};
-use crate::sensors::dataset::TimedFix;
 use chrono::{Duration, NaiveDateTime};
 
 /// Slowest speed that still gives a course, m/s (below it the course is left empty).

@@ -127,7 +127,7 @@ impl CoreSide {
             s.frames = v.camera.frames.load(Ordering::Relaxed);
             s.frames_dropped = v.camera.dropped.load(Ordering::Relaxed);
             if let Ok(st) = v.slam_stats.lock() {
-                s.loops_closed = st.loops_closed;
+                s.loops_closed = st.estimator.loops_closed as usize;
             }
         }
         self.publish.publish(s.clone());

@@ -8,19 +8,12 @@
 //! epoch (≈ 0.6 s for GGA+GSA+GSV+RMC at 9600 baud) does not shift the fix into the future.
 //! The tangent plane is the first usable fix's.
 
-use super::graph_worker::{GraphWorker, HighLevelRun};
-use super::{step_frame, PipelineError};
+use super::graph_worker::{GraphPacing, GraphWorker};
+use super::PipelineError;
 use crate::camera::StereoRig;
 use crate::gateway::Estimate;
-use crate::geo::{Enu, LocalTangentPlane, Wgs84};
 use crate::nmea::GpsFix;
-use crate::slam::fingerprint::FingerprintConfig;
-use crate::slam::gps::{measurement, GpsConfig};
-use crate::slam::gps_fusion::{GpsFusion, GpsFusionStats};
-use crate::slam::highlevel::HighLevel;
-use crate::slam::loop_closure::LoopConfig;
-use crate::slam::topo::Topo;
-use crate::slam::{LowLevel, LowLevelConfig};
+use crate::slam::{Estimator, EstimatorConfig, EstimatorStats};
 use crate::time::Timestamp;
 use crate::vision::GrayImage;
 use nalgebra::Vector2;
@@ -50,63 +43,43 @@ impl FixClock {
     }
 }
 
-/// Counters of the stage.
+/// Counters of the stage: the estimator's, and the SIFT fingerprints the worker could not
+/// take in time.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize)]
 pub struct LiveSlamStats {
-    pub frames: u64,
-    pub lost_frames: u64,
-    pub fixes_in: u64,
-    /// Fixes without a usable measured position (invalid, not measured, no position).
-    pub fixes_unusable: u64,
-    pub gps: GpsFusionStats,
-    pub loops_closed: usize,
+    #[serde(flatten)]
+    pub estimator: EstimatorStats,
     pub sift_dropped: usize,
 }
 
-/// Both SLAM levels and the GPS fusion, live.
+/// The estimator, live: its graph on the worker, its times on the pipeline's clock.
 pub struct LiveSlam {
-    slam: LowLevel,
-    high: HighLevelRun,
-    always_refine: bool,
-    gps_cfg: GpsConfig,
-    ltp: Option<LocalTangentPlane>,
+    estimator: Estimator,
+    worker: GraphWorker,
     clock: FixClock,
     t0: Timestamp,
     speed: f64,
-    pub stats: LiveSlamStats,
 }
 
 impl LiveSlam {
-    /// The thesis's defaults at both levels for `rig`; `t0`: the stage's time origin; `speed`:
-    /// how much faster than real the sources play (the SLAM runs on their time, the output's
-    /// velocity on the wall clock).
+    /// The estimator configured by `cfg` (the daemon's `[slam]` and `[fusion]`) for `rig`;
+    /// `t0`: the stage's time origin; `speed`: how much faster than real the sources play (the
+    /// SLAM runs on their time, the output's velocity on the wall clock).
     pub fn new(
         rig: StereoRig,
+        cfg: &EstimatorConfig,
         dashboard_rows: u32,
         t0: Timestamp,
         speed: f64,
     ) -> Result<Self, PipelineError> {
-        let fingerprints = FingerprintConfig::default();
-        let cfg = LowLevelConfig::default().under_high_level(fingerprints.ordinary_spacing_m);
-        let slam = LowLevel::new(rig, cfg, dashboard_rows);
-        let topo = Topo::new(rig, slam.init_params(), LoopConfig::default());
-        let gps_cfg = GpsConfig::default();
-        let high = HighLevelRun {
-            front: HighLevel::new(fingerprints),
-            worker: GraphWorker::spawn(topo)?,
-            gps: Some(GpsFusion::new(gps_cfg, Vec::new())),
-            gps_fix_ms: Vec::new(),
-        };
+        let (estimator, topo) = Estimator::new(rig, cfg, dashboard_rows)?;
+        let topo = topo.ok_or(PipelineError::NoHighLevel)?;
         Ok(Self {
-            always_refine: slam.config().track_refine,
-            slam,
-            high,
-            gps_cfg,
-            ltp: None,
+            estimator,
+            worker: GraphWorker::spawn(topo, GraphPacing::Free)?,
             clock: FixClock::default(),
             t0,
             speed,
-            stats: LiveSlamStats::default(),
         })
     }
 
@@ -114,24 +87,12 @@ impl LiveSlam {
         t.since_ns(self.t0) as f64 * 1e-9 * self.speed
     }
 
-    /// A receiver epoch: queued for the frame at or after its time of validity.
+    /// A receiver epoch: queued for the frame at or after its time of validity (an unusable
+    /// one is counted by the estimator).
     pub fn on_fix(&mut self, fix: &GpsFix) {
-        self.stats.fixes_in += 1;
-        if self.ltp.is_none() && fix.valid && fix.quality.is_measured() {
-            if let (Some(lat), Some(lon)) = (fix.lat_deg, fix.lon_deg) {
-                self.ltp = LocalTangentPlane::new(Wgs84::new(lat, lon, 0.0)).ok();
-            }
-        }
         let valid_at = self.clock.valid_at(fix);
         let t_s = self.t_s(valid_at);
-        let m = self
-            .ltp
-            .as_ref()
-            .and_then(|ltp| measurement(fix, ltp, &self.gps_cfg).ok());
-        match (m, self.high.gps.as_mut()) {
-            (Some(m), Some(g)) => g.push_fix(t_s, m),
-            _ => self.stats.fixes_unusable += 1,
-        }
+        let _ = self.estimator.on_fix(t_s, fix);
     }
 
     /// One frame captured at `t`: its estimate on the globe, or `None` until the fixes have
@@ -142,52 +103,50 @@ impl LiveSlam {
         left: &GrayImage,
         right: &GrayImage,
     ) -> Option<Estimate> {
-        let t_s = self.t_s(t);
-        let (e, frame) = step_frame(
-            &mut self.slam,
-            Some(&mut self.high),
-            left,
-            right,
-            t_s,
-            self.always_refine,
-        );
-        self.stats.frames += 1;
-        self.stats.lost_frames += u64::from(e.lost);
-        let frame = frame?;
-        let g = self.high.gps.as_ref()?;
-        self.stats.gps = g.stats;
-        let (p, ltp) = (
-            g.enu_from_vehicle(&frame.world_from_vehicle)?,
-            self.ltp.as_ref()?,
-        );
-        let geo = ltp.wgs84_from_enu(Enu::new(p.x, p.z, 0.0));
-        let scale = self.high.front.odometry_scale();
-        let node_pose = self.high.front.world_from_node()[frame.node];
-        let sigma = g.vehicle_sigma_enu_m(&node_pose, &e, scale);
+        for news in self.worker.news() {
+            self.estimator.on_graph_news(news);
+        }
+        let r = self.estimator.step(left, right, self.t_s(t));
+        self.worker.send(r.jobs);
+        let p = r.placement?;
+        let e = &r.local;
+        let scale = self.estimator.odometry_scale();
         // The vehicle's forward axis is the camera's z: (0, 1) in the planar (x, z).
-        let v = p.rotation() * Vector2::new(0.0, 1.0) * (e.speed_mps * scale * self.speed);
+        let v = p.enu_from_vehicle.rotation()
+            * Vector2::new(0.0, 1.0)
+            * (e.speed_mps * scale * self.speed);
         Some(Estimate {
             t,
-            lat_deg: geo.lat_deg,
-            lon_deg: geo.lon_deg,
+            lat_deg: p.wgs84.lat_deg,
+            lon_deg: p.wgs84.lon_deg,
             velocity_en_mps: (v.x, v.y),
-            sigma_en_m: sigma,
-            gps_fused: g.fused_recently(t_s),
+            sigma_en_m: p.sigma_en_m,
+            gps_fused: p.gps_fused,
             landmarks: e.landmarks.len(),
             frame_ms: e.times.total_ms,
             lost: e.lost,
         })
     }
 
+    /// The counters so far.
+    pub fn stats(&self) -> LiveSlamStats {
+        LiveSlamStats {
+            estimator: self.estimator.stats(),
+            sift_dropped: self.worker.sift_dropped,
+        }
+    }
+
     /// Lets the graph worker finish; the final counters.
     pub fn finish(mut self) -> Result<LiveSlamStats, PipelineError> {
-        if let Some(g) = &self.high.gps {
-            self.stats.gps = g.stats;
+        let sift_dropped = self.worker.sift_dropped;
+        let (_, news) = self.worker.finish()?;
+        for n in news {
+            self.estimator.on_graph_news(n);
         }
-        let (_, outcomes, dropped) = self.high.worker.finish()?;
-        self.stats.loops_closed = outcomes.iter().filter(|o| o.corrected.is_some()).count();
-        self.stats.sift_dropped = dropped;
-        Ok(self.stats)
+        Ok(LiveSlamStats {
+            estimator: self.estimator.stats(),
+            sift_dropped,
+        })
     }
 }
 

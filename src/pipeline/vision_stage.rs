@@ -11,7 +11,7 @@ use super::PipelineError;
 use crate::gateway::Estimate;
 use crate::nmea::GpsFix;
 use crate::sensors::camera::{spawn_camera, CameraCounters, Pacing};
-use crate::sensors::dataset::FrameSource;
+use crate::sensors::FrameSource;
 use crate::time::Timestamp;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -32,6 +32,8 @@ pub struct CameraInput {
     pub pacing: Pacing,
     /// For the log: what the source is.
     pub name: String,
+    /// The daemon's `[slam]` and `[fusion]`.
+    pub estimator: crate::slam::EstimatorConfig,
 }
 
 /// What the SLAM thread says of its latest frame.
@@ -109,7 +111,13 @@ impl VisionStage {
         let news = Arc::new(Watch::default());
         let slam_stats = Arc::new(Mutex::new(LiveSlamStats::default()));
         let (news_tx, stats_tx, slam_stop) = (news.clone(), slam_stats.clone(), stop.clone());
-        let mut slam = LiveSlam::new(rig, dashboard_rows, pacing.start_t, pacing.speed)?;
+        let mut slam = LiveSlam::new(
+            rig,
+            &input.estimator,
+            dashboard_rows,
+            pacing.start_t,
+            pacing.speed,
+        )?;
         let slam_thread = std::thread::Builder::new()
             .name("navgate-slam".into())
             .spawn(move || {
@@ -127,7 +135,7 @@ impl VisionStage {
                                 let estimate = slam.on_frame(f.t, &f.left, &f.right);
                                 news_tx.publish(FrameNews { t: f.t, estimate });
                                 if let Ok(mut s) = stats_tx.lock() {
-                                    *s = slam.stats;
+                                    *s = slam.stats();
                                 }
                             }
                             // The camera ended: keep taking fixes until told to stop.

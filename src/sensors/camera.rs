@@ -7,7 +7,7 @@
 //! picks the frame of the moment, see [`super::sim_camera`]). A gap in the dataset's times is
 //! a camera stall.
 
-use super::dataset::{FrameSource, StereoFrame};
+use super::{FrameSource, StereoFrame};
 use crate::time::Timestamp;
 use crate::vision::GrayImage;
 use crossbeam_channel::{Receiver, Sender, TrySendError};

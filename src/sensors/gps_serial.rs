@@ -4,7 +4,8 @@
 //! exponential backoff after a loss, a regular file is replayed once and ends with
 //! [`SourceEvent::Eof`].
 
-use super::{baud_rate, make_raw_tty, SensorError};
+use super::SensorError;
+use crate::serial::{baud_rate, make_raw_tty};
 use crate::time::Timestamp;
 use crossbeam_channel::{SendTimeoutError, Sender};
 use nix::fcntl::{fcntl, FcntlArg, OFlag};
@@ -34,7 +35,7 @@ const IDENTITY_CHECK: Duration = Duration::from_millis(500);
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct GpsInputSpec {
     pub path: PathBuf,
-    /// One of [`super::ALLOWED_BAUDS`]; applied to ttys only.
+    /// One of [`crate::serial::ALLOWED_BAUDS`]; applied to ttys only.
     pub baud: u32,
 }
 
@@ -72,8 +73,8 @@ pub enum SourceKind {
 /// Starts the reader thread; it stops within 100 ms of `shutdown`, at its next event once the
 /// receiver is gone, or after a file's `Eof`.
 ///
-/// Fails only on a baud rate outside [`super::ALLOWED_BAUDS`] or if the thread cannot start; a
-/// missing path is waited for with backoff.
+/// Fails only on a baud rate outside [`crate::serial::ALLOWED_BAUDS`] or if the thread cannot
+/// start; a missing path is waited for with backoff.
 pub fn spawn_gps_reader(
     spec: GpsInputSpec,
     tx: Sender<SourceEvent>,

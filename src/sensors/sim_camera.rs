@@ -4,7 +4,8 @@
 //! exposure chain runs over the frames rendered.
 
 use super::camera::Pacing;
-use super::dataset::{DatasetError, DatasetLayout, FrameSource, GpsLog, GroundTruth, StereoFrame};
+use super::dataset::DatasetError;
+use super::{FrameSource, StereoFrame};
 use crate::camera::StereoRig;
 use crate::sim::world::SimWorld;
 use crate::time::Timestamp;
@@ -61,22 +62,6 @@ impl FrameSource for SimCamera {
 
     fn rig(&self) -> &StereoRig {
         &self.rig
-    }
-
-    fn len(&self) -> Option<usize> {
-        Some(self.frames)
-    }
-
-    fn ground_truth(&self) -> Option<&GroundTruth> {
-        None
-    }
-
-    fn gps_log(&self) -> Option<&GpsLog> {
-        None
-    }
-
-    fn layout(&self) -> DatasetLayout {
-        DatasetLayout::Simulated
     }
 
     fn dashboard_rows(&self) -> u32 {

@@ -12,6 +12,7 @@
 mod contact;
 
 use crate::camera::{rig_to_toml, StereoRig};
+use crate::drive::ground_truth::CSV_HEADER;
 use crate::geo::{LocalTangentPlane, Wgs84};
 use crate::sensors::dataset::{write_gray_png, DatasetError, DatasetInfo};
 use crate::sim::gps_model::nmea_out::{epoch_lines, receiver_emit_config};
@@ -21,7 +22,7 @@ use crate::sim::render::RenderOptions;
 use crate::sim::route::Route;
 use crate::sim::scenario::Scenario;
 use crate::sim::texture::Photos;
-use crate::sim::truth::{truth_per_frame, CSV_HEADER};
+use crate::sim::truth::truth_per_frame;
 use crate::sim::world::SimWorld;
 use crate::vision::GrayImage;
 use std::io::Write;

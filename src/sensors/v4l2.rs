@@ -6,7 +6,8 @@
 //! The ioctls are made directly (no bindgen) on the `#[repr(C)]` copies of
 //! `<linux/videodev2.h>` in `v4l2/sys.rs`.
 
-use super::dataset::{DatasetError, DatasetLayout, FrameSource, GpsLog, GroundTruth, StereoFrame};
+use super::dataset::DatasetError;
+use super::{FrameSource, StereoFrame};
 use crate::camera::stereo_capture::{split_side_by_side, yuyv_to_gray, StereoPairer};
 use crate::camera::StereoRig;
 use crate::time::Timestamp;
@@ -384,22 +385,6 @@ impl FrameSource for V4l2Stereo {
 
     fn rig(&self) -> &StereoRig {
         &self.rig
-    }
-
-    fn len(&self) -> Option<usize> {
-        None
-    }
-
-    fn ground_truth(&self) -> Option<&GroundTruth> {
-        None
-    }
-
-    fn gps_log(&self) -> Option<&GpsLog> {
-        None
-    }
-
-    fn layout(&self) -> DatasetLayout {
-        DatasetLayout::Live
     }
 }
 

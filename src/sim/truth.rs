@@ -1,48 +1,16 @@
-//! Ground truth: the left camera's pose at every frame, in the scenario's ENU frame and as
-//! WGS84 through the fixed geodetic origin ([`LocalTangentPlane`]).
+//! Ground truth: the left camera's pose at every frame ([`GroundTruthPose`]), in the scenario's
+//! ENU frame and as WGS84 through the fixed geodetic origin ([`LocalTangentPlane`]).
 
 use super::route::Route;
+use crate::drive::GroundTruthPose;
 use crate::geo::{Enu, LocalTangentPlane};
 
-/// One row of `groundtruth.csv`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TruthSample {
-    pub t_s: f64,
-    pub lat_deg: f64,
-    pub lon_deg: f64,
-    pub east_m: f64,
-    pub north_m: f64,
-    /// Camera height above the origin's tangent plane, metres.
-    pub up_m: f64,
-    /// From east, counter-clockwise, radians.
-    pub yaw_rad: f64,
-}
-
-/// Header of `groundtruth.csv`.
-pub const CSV_HEADER: &str = "t,lat,lon,east,north,up,yaw";
-
-impl TruthSample {
-    /// `t,lat,lon,east,north,up,yaw` (9 decimals of a degree ≈ 0.1 mm).
-    pub fn csv_row(&self) -> String {
-        format!(
-            "{:.6},{:.9},{:.9},{:.4},{:.4},{:.4},{:.6}",
-            self.t_s,
-            self.lat_deg,
-            self.lon_deg,
-            self.east_m,
-            self.north_m,
-            self.up_m,
-            self.yaw_rad
-        )
-    }
-}
-
 /// The truth at `t_s`: ENU `(e, n, camera height)`, `wgs84_from_enu` of it, and the yaw.
-pub fn truth_at(route: &Route, ltp: &LocalTangentPlane, t_s: f64) -> TruthSample {
+pub fn truth_at(route: &Route, ltp: &LocalTangentPlane, t_s: f64) -> GroundTruthPose {
     let st = route.state(t_s);
     let enu = Enu::new(st.east_m, st.north_m, route.camera_height_m);
     let geo = ltp.wgs84_from_enu(enu);
-    TruthSample {
+    GroundTruthPose {
         t_s,
         lat_deg: geo.lat_deg,
         lon_deg: geo.lon_deg,
@@ -60,7 +28,7 @@ pub fn truth_per_frame(
     first: usize,
     frames: usize,
     fps: f64,
-) -> Vec<TruthSample> {
+) -> Vec<GroundTruthPose> {
     (first..first + frames)
         .map(|k| truth_at(route, ltp, k as f64 / fps))
         .collect()
@@ -69,6 +37,7 @@ pub fn truth_per_frame(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::drive::ground_truth::CSV_HEADER;
     use crate::geo::Wgs84;
     use crate::sim::grid::Grid;
     use crate::sim::path::wrap;

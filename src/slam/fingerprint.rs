@@ -10,8 +10,38 @@ use nalgebra::{Vector2, Vector3};
 use serde::Deserialize;
 
 /// A fingerprint's stable name (its node in the graph).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 pub struct FingerprintId(pub u32);
+
+impl FingerprintId {
+    /// The node's index in the graph.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    /// The fingerprint of graph node `k`.
+    pub fn from_index(k: usize) -> Self {
+        Self(u32::try_from(k).expect("fewer than 2^32 fingerprints"))
+    }
+}
+
+impl std::fmt::Display for FingerprintId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
 
 /// One SIFT keypoint of a fingerprint (eq. 5.7): left pixel, 3D point in the vehicle (left
 /// camera) frame at capture, descriptor.

@@ -145,7 +145,7 @@ pub enum GpsError {
     NoUncertainty,
     #[error("the fix's uncertainty is not positive and finite (HDOP {hdop:?})")]
     BadUncertainty { hdop: Option<f64> },
-    #[error("gps.{key} = {value}: allowed: {allowed}")]
+    #[error("fusion.{key} = {value}: allowed: {allowed}")]
     Config {
         key: &'static str,
         value: String,

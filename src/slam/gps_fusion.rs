@@ -52,6 +52,44 @@ pub struct GpsFusionStats {
     pub aligned_at_s: Option<f64>,
 }
 
+/// What one frame's fusion asks of the high level ([`GpsFusion::on_estimate`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[must_use = "the fusion's step changes nothing until applied"]
+pub struct FusionStep {
+    /// Added to the new node's odometry covariance, and to its edge in the graph.
+    pub odometry_floor: Option<Matrix3<f64>>,
+    /// Metres of world per metre of vision odometry, from now on.
+    pub odometry_scale: Option<f64>,
+    /// The new node's fused world pose and covariance.
+    pub anchor: Option<(Pose2, Matrix3<f64>)>,
+}
+
+impl FusionStep {
+    /// Applies the step to the frame's high level: the floor on the node's odometry request,
+    /// the new scale, the anchor (the node placed, later ones re-chained, the request for the
+    /// graph) and the vehicle re-placed through the anchored node,
+    /// `world_from_vehicle = world_from_node ∘ s·node_from_vehicle`.
+    pub fn apply(self, e: &LocalEstimate, front: &mut HighLevel, frame: &mut HighLevelFrame) {
+        if let Some(floor) = self.odometry_floor {
+            for r in &mut frame.requests {
+                if let GraphRequest::Node { node, odometry, .. } = r {
+                    if *node == frame.node {
+                        odometry.covariance += floor;
+                    }
+                }
+            }
+        }
+        if let Some(scale) = self.odometry_scale {
+            front.set_odometry_scale(scale);
+        }
+        if let Some((pose, cov)) = self.anchor {
+            frame.requests.push(front.anchor(frame.node, pose, cov));
+            let local = Pose2::from_vector(&planar_pose(&e.submap_from_vehicle));
+            frame.world_from_vehicle = pose.compose(&scaled(local, front.odometry_scale()));
+        }
+    }
+}
+
 /// Odometry σ of a node whose sub-map lost its track (metres, radians).
 pub const LOST_SIGMA_M: f64 = 10.0;
 pub const LOST_SIGMA_RAD: f64 = 0.5;
@@ -189,14 +227,15 @@ impl GpsFusion {
     }
 
     /// Follows one frame after [`HighLevel::on_estimate`]: at a hand-over with a fix due, fuses
-    /// it into the new node (see the module doc), anchors the node and re-places the vehicle in
-    /// `frame`.
+    /// it into the new node (see the module doc). What the high level must change is returned
+    /// ([`FusionStep::apply`]): the fusion reads the high level and never writes it.
     pub fn on_estimate(
         &mut self,
         e: &LocalEstimate,
-        front: &mut HighLevel,
-        frame: &mut HighLevelFrame,
-    ) {
+        front: &HighLevel,
+        frame: &HighLevelFrame,
+    ) -> FusionStep {
+        let mut step = FusionStep::default();
         let p = frame.world_from_vehicle.translation();
         if let Some((t0, p0)) = self.previous_world {
             if e.t_s > t0 && !e.lost {
@@ -206,11 +245,11 @@ impl GpsFusion {
         self.previous_world = Some((e.t_s, p));
         self.lost_since_node |= e.lost;
         let Some(h) = &e.handover else {
-            return;
+            return step;
         };
         let lost = std::mem::take(&mut self.lost_since_node);
         let node = frame.node;
-        let previous = front.world_from_node()[node - 1].to_vector();
+        let previous = front.world_from_node()[node.index() - 1].to_vector();
         let raw_odometry = Pose2::from_vector(&planar_pose(&h.previous_from_new));
         let scale = front.odometry_scale();
         let odometry = scaled(raw_odometry, scale).to_vector();
@@ -228,16 +267,7 @@ impl GpsFusion {
         let floor = Matrix3::from_diagonal(&Vector3::new(f * f, f * f, f_psi * f_psi));
         // The graph's odometry edge gets the same floor, or MLR would trust the chain over the
         // anchors and pull the nodes back along it.
-        for r in &mut frame.requests {
-            if let GraphRequest::Node {
-                node: n, odometry, ..
-            } = r
-            {
-                if *n == node {
-                    odometry.covariance += floor;
-                }
-            }
-        }
+        step.odometry_floor = Some(floor);
         let (_, predicted_cov) = compound_planar(
             &previous,
             &self.node_cov,
@@ -254,16 +284,16 @@ impl GpsFusion {
         let Some((t_fix, fix)) = self.take_due(e.t_s) else {
             self.window
                 .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
-            return;
+            return step;
         };
-        let x_pred = front.world_from_node()[node].to_vector();
+        let x_pred = front.world_from_node()[node.index()].to_vector();
         let lag_s = e.t_s - t_fix;
         let Some(enu_from_world) = self.enu_from_world else {
             let at_fix = x_pred.xy() - self.velocity_world * lag_s;
             self.align(at_fix, fix, e.t_s);
             self.window
                 .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
-            return;
+            return step;
         };
         let world_from_enu = enu_from_world.inverse();
         let r = world_from_enu.rotation();
@@ -306,7 +336,7 @@ impl GpsFusion {
             self.stats.rejected += 1;
             self.window
                 .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
-            return;
+            return step;
         };
         let heading_before = x.z;
         self.refused = None;
@@ -333,7 +363,7 @@ impl GpsFusion {
         };
         if let Some(f) = fit.filter(|f| self.cfg.scale_from_gps && f.path_m >= self.cfg.scale_min_m)
         {
-            front.set_odometry_scale(f.scale.clamp(MIN_SCALE, MAX_SCALE));
+            step.odometry_scale = Some(f.scale.clamp(MIN_SCALE, MAX_SCALE));
         }
         let course_heading = self.cfg.heading == HeadingRule::Course
             && fix.velocity_en_mps.is_some_and(|v| {
@@ -371,14 +401,12 @@ impl GpsFusion {
         }
         self.bias = bias_after;
         x.z = wrap_angle(x.z);
-        let pose = Pose2::from_vector(&x);
-        frame.requests.push(front.anchor(node, pose, cov));
-        let local = Pose2::from_vector(&planar_pose(&e.submap_from_vehicle));
-        frame.world_from_vehicle = pose.compose(&scaled(local, front.odometry_scale()));
+        step.anchor = Some((Pose2::from_vector(&x), cov));
         self.node_cov = cov;
         self.last_fused = Some(x.xy());
         self.last_fused_t_s = Some(e.t_s);
         self.stats.fused += 1;
+        step
     }
 
     /// The latest fix at or before `t_s`; earlier ones not taken are superseded.

@@ -4,7 +4,7 @@
 //! (planar). The graph itself ([`super::topo::Topo`]) runs on a worker; its corrections come
 //! back as new node poses.
 
-use super::fingerprint::{FingerprintConfig, TurnDetector};
+use super::fingerprint::{FingerprintConfig, FingerprintId, TurnDetector};
 use super::graph::Pose2;
 use super::handover::planar_pose;
 use super::lowlevel::LocalEstimate;
@@ -15,16 +15,16 @@ use super::topo::Odometry;
 pub enum GraphRequest {
     /// A new node (`node`) after a hand-over, `travelled_m` from the start.
     Node {
-        node: usize,
+        node: FingerprintId,
         odometry: Odometry,
         travelled_m: f64,
     },
     /// Take node `node`'s SIFT fingerprint from this frame's stereo pair.
-    Sift { node: usize },
+    Sift { node: FingerprintId },
     /// A GPS fix fused into node `node` (see [`super::gps_fusion`]): its world pose and
     /// covariance, an edge from the fixed node 0.
     Anchor {
-        node: usize,
+        node: FingerprintId,
         world_from_node: Pose2,
         covariance: nalgebra::Matrix3<f64>,
     },
@@ -58,7 +58,7 @@ pub struct HighLevel {
 pub struct HighLevelFrame {
     pub world_from_vehicle: Pose2,
     /// The node the vehicle's sub-map starts at.
-    pub node: usize,
+    pub node: FingerprintId,
     pub requests: Vec<GraphRequest>,
     /// Ask the low level for a hand-over now (a SIFT fingerprint is due at the next node).
     pub request_handover: bool,
@@ -81,9 +81,9 @@ impl HighLevel {
         }
     }
 
-    /// Index of the current node.
-    pub fn node(&self) -> usize {
-        self.world_from_node.len() - 1
+    /// The current node.
+    pub fn node(&self) -> FingerprintId {
+        FingerprintId::from_index(self.world_from_node.len() - 1)
     }
 
     pub fn world_from_node(&self) -> &[Pose2] {
@@ -106,7 +106,7 @@ impl HighLevel {
         let s = self.odometry_scale;
         if let Some(h) = &e.handover {
             let z = scaled(planar(&h.previous_from_new), s);
-            let prev = self.node();
+            let prev = self.node().index();
             let world = self.world_from_node[prev].compose(&z);
             self.world_from_node.push(world);
             self.odometry.push(z);
@@ -129,7 +129,7 @@ impl HighLevel {
         }
         let node = self.node();
         let world_from_vehicle =
-            self.world_from_node[node].compose(&scaled(planar(&e.submap_from_vehicle), s));
+            self.world_from_node[node.index()].compose(&scaled(planar(&e.submap_from_vehicle), s));
         if let Some(last) = self.last_world {
             self.travelled_m += (world_from_vehicle.translation() - last.translation()).norm();
         }
@@ -177,13 +177,14 @@ impl HighLevel {
     /// from it) and returns the graph's anchor request.
     pub fn anchor(
         &mut self,
-        node: usize,
+        node: FingerprintId,
         world_from_node: Pose2,
         covariance: nalgebra::Matrix3<f64>,
     ) -> GraphRequest {
-        self.world_from_node[node] = world_from_node;
-        self.anchored[node] = true;
-        for k in node + 1..self.world_from_node.len() {
+        let k0 = node.index();
+        self.world_from_node[k0] = world_from_node;
+        self.anchored[k0] = true;
+        for k in k0 + 1..self.world_from_node.len() {
             self.world_from_node[k] = self.world_from_node[k - 1].compose(&self.odometry[k - 1]);
         }
         self.last_world = None;

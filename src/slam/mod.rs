@@ -46,6 +46,7 @@ pub(crate) mod testutil;
 pub mod config;
 mod constraint;
 pub mod estimate;
+pub mod estimator;
 pub mod fingerprint;
 pub mod gps;
 pub mod gps_fusion;
@@ -63,6 +64,9 @@ mod track;
 pub use config::{
     ConfigError, HandoverCoupling, LowLevelConfig, MeasurementModel, PatchPlane, PatchWarp,
     StereoMatch,
+};
+pub use estimator::{
+    Estimator, EstimatorConfig, EstimatorError, EstimatorStats, FrameResult, Placement,
 };
 pub use lowlevel::{
     FrameProblem, LandmarkStatus, LandmarkView, LocalEstimate, LowLevel, TaskTimes,

@@ -3,7 +3,7 @@
 //! points, loop detection against the SIFT fingerprints inside the global uncertainty region
 //! (§5.5), the loop edge and MLR (§5.6).
 
-use super::fingerprint::keypoints_in_3d;
+use super::fingerprint::{keypoints_in_3d, FingerprintId};
 use super::graph::{Edge2, Mlr, MlrOptions, Pose2, PoseGraph};
 use super::handover::compound_planar_with_jacobians;
 use super::init::InitParams;
@@ -25,8 +25,8 @@ pub struct Odometry {
 /// One loop query against one candidate (all are logged, for the evaluation).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct LoopAttempt {
-    pub query: usize,
-    pub candidate: usize,
+    pub query: FingerprintId,
+    pub candidate: FingerprintId,
     pub matches: usize,
     pub score: f64,
     pub pose_inliers: usize,
@@ -36,7 +36,7 @@ pub struct LoopAttempt {
 /// What a SIFT fingerprint's processing gave.
 #[derive(Debug, Clone, Default)]
 pub struct SiftOutcome {
-    pub node: usize,
+    pub node: FingerprintId,
     pub keypoints: usize,
     pub attempts: Vec<LoopAttempt>,
     /// `world_from_node` of every node after MLR, when a loop was closed.
@@ -175,7 +175,7 @@ impl Topo {
             }
         }
         let mut out = SiftOutcome {
-            node,
+            node: FingerprintId::from_index(node),
             keypoints: features.len(),
             sift_ms: t.elapsed().as_secs_f64() * 1e3,
             ..SiftOutcome::default()
@@ -259,8 +259,8 @@ impl Topo {
                 .collect();
             let line = line_score(&px, f64::from(self.rig.left.width), &cfg, &mut self.rng);
             let mut attempt = LoopAttempt {
-                query: q.node,
-                candidate: c.node,
+                query: FingerprintId::from_index(q.node),
+                candidate: FingerprintId::from_index(c.node),
                 matches: matches.len(),
                 score: line.score,
                 pose_inliers: 0,
@@ -363,6 +363,9 @@ fn inverse_with_covariance(z: &Pose2, c: &Matrix3<f64>) -> (Vector3<f64>, Matrix
     );
     (inv, j * c * j.transpose())
 }
+
+mod jobs;
+pub use jobs::{GraphJob, GraphNews};
 
 #[cfg(test)]
 mod tests;

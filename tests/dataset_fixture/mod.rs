@@ -5,9 +5,10 @@ pub mod run;
 
 use chrono::{Duration, NaiveDate, NaiveDateTime};
 use navgate::camera::{rig_to_toml, CameraIntrinsics, Distortion, StereoRig};
+use navgate::drive::{GroundTruth, GroundTruthPose};
 use navgate::geo::{Enu, LocalTangentPlane, Wgs84};
 use navgate::nmea::{EmitConfig, FixKind, NmeaVersion, OutputFix, SentenceSet, Talker};
-use navgate::sensors::dataset::{write_gray_png, DatasetInfo, GroundTruth, GroundTruthPose};
+use navgate::sensors::dataset::{write_gray_png, DatasetInfo};
 use navgate::vision::image::GrayImage;
 use std::path::{Path, PathBuf};
 

@@ -1,8 +1,10 @@
-//! Runs built from a ground truth, scored through `run_eval`, for the eval tests.
+//! Runs built from a ground truth, scored through `eval_dataset` (`navgate eval`'s), for the eval
+//! tests.
 #![allow(dead_code)]
 
-use navgate::eval::{run_eval, write_trajectory_csv, EvalReport, Source, TrajectoryRow};
-use navgate::sensors::dataset::GroundTruth;
+use navgate::cli::eval_dataset;
+use navgate::drive::{GroundTruth, Source, TrajectoryRow};
+use navgate::eval::{write_trajectory_csv, EvalReport, RunInput};
 use std::path::{Path, PathBuf};
 
 use super::{fresh_dir, write_ours};
@@ -49,7 +51,9 @@ pub fn dataset(name: &str, gt: &GroundTruth, gps: Option<&str>) -> PathBuf {
 pub fn score(name: &str, data: &Path, rows: &[TrajectoryRow]) -> EvalReport {
     let run = fresh_dir(&format!("eval-{name}/run"));
     write_trajectory_csv(&run.join("trajectory.csv"), rows).expect("write run");
-    run_eval(data, &run, None).expect("eval").0
+    eval_dataset(data, RunInput::Dir(&run), None)
+        .expect("eval")
+        .0
 }
 
 pub fn close(a: f64, b: f64, tol: f64) -> bool {

@@ -1,7 +1,7 @@
 use super::*;
+use crate::drive::TimedFix;
 use crate::geo::Wgs84;
 use crate::nmea::{FixQuality, GpsFix, NmeaStats};
-use crate::sensors::dataset::TimedFix;
 use crate::time::Timestamp;
 use chrono::NaiveDate;
 

@@ -12,10 +12,11 @@
 //! `atan2(f_y, f_x)` (the IMU's own axes do not point forward: on the EuRoC MAV body x is up).
 //! No geodetic origin: `lat`/`lon` are NaN.
 
-use super::ground_truth::{GroundTruth, GroundTruthPose};
 use super::text::{csv_fields, data_lines, parse_finite, read_text};
-use super::{load_frame, DatasetError, DatasetLayout, FrameSource, GpsLog, StereoFrame};
+use super::{load_frame, Dataset, DatasetError, DatasetLayout};
 use crate::camera::{euroc_rig_from_sensor_yaml, StereoRig};
+use crate::drive::{GpsLog, GroundTruth, GroundTruthPose};
+use crate::sensors::{FrameSource, StereoFrame};
 use crate::time::Timestamp;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use std::path::{Path, PathBuf};
@@ -254,7 +255,9 @@ impl FrameSource for EurocSource {
     fn rig(&self) -> &StereoRig {
         &self.rig
     }
+}
 
+impl Dataset for EurocSource {
     fn len(&self) -> Option<usize> {
         Some(self.pairs.len())
     }

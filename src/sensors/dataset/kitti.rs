@@ -8,11 +8,11 @@
 //! (frame 0 looks north: yaw = π/2). KITTI gives no geodetic origin here, so `lat`/`lon` are NaN
 //! and the ground truth's origin is `None`.
 
-use super::ground_truth::{GroundTruth, GroundTruthPose};
 use super::text::{data_lines, parse_row, parse_times, read_text};
-use super::GpsLog;
-use super::{load_frame, png_size, DatasetError, DatasetLayout, FrameSource, StereoFrame};
+use super::{load_frame, png_size, Dataset, DatasetError, DatasetLayout};
 use crate::camera::{kitti_rig_from_calib, StereoRig};
+use crate::drive::{GpsLog, GroundTruth, GroundTruthPose};
+use crate::sensors::{FrameSource, StereoFrame};
 use crate::time::Timestamp;
 use std::path::{Path, PathBuf};
 
@@ -138,7 +138,9 @@ impl FrameSource for KittiSource {
     fn rig(&self) -> &StereoRig {
         &self.rig
     }
+}
 
+impl Dataset for KittiSource {
     fn len(&self) -> Option<usize> {
         Some(self.times_s.len())
     }

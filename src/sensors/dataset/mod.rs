@@ -1,8 +1,9 @@
 //! Recorded stereo datasets as frame sources: KITTI odometry, EuRoC ASL and our own layout.
 //!
-//! [`open_dataset`] detects the layout of a folder and returns a [`FrameSource`] that loads one
-//! stereo pair per [`FrameSource::next_frame`] call (nothing is decoded ahead). Ground truth and
-//! the GPS log, where the layout has them, are read when the dataset is opened.
+//! [`open_dataset`] detects the layout of a folder and returns a [`Dataset`]: a [`FrameSource`]
+//! that loads one stereo pair per [`FrameSource::next_frame`] call (nothing is decoded ahead),
+//! with the recordings only a dataset has. Ground truth and the GPS log (values of
+//! [`crate::drive`]), where the layout has them, are read when the dataset is opened.
 //!
 //! Time: every layout is reported in dataset time, seconds since the dataset's start (KITTI and
 //! ours: `times.txt`; EuRoC: nanoseconds since the first stereo pair).
@@ -16,34 +17,22 @@ pub mod png_io;
 mod text;
 
 pub use euroc::EurocSource;
-pub use gps_log::{GpsLog, TimedFix};
-pub use ground_truth::{GroundTruth, GroundTruthPose};
+pub use gps_log::read_gps_log;
+pub use ground_truth::read_groundtruth_csv;
 pub use kitti::KittiSource;
 pub use ours::{DatasetInfo, OursSource};
 pub use png_io::{png_size, read_gray_png, write_gray_png, write_rgb_png};
 
+use super::frame_source::{FrameSource, StereoFrame};
 use crate::camera::StereoRig;
+use crate::drive::{GpsLog, GroundTruth};
 use crate::time::Timestamp;
 use crate::vision::image::GrayImage;
 use std::path::{Path, PathBuf};
 
-/// One stereo pair: both images taken at dataset time `t`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StereoFrame {
-    /// 0-based frame number within the dataset.
-    pub index: u64,
-    /// Dataset time (since the dataset's start).
-    pub t: Timestamp,
-    pub left: GrayImage,
-    pub right: GrayImage,
-}
-
-/// A source of stereo frames with its rig calibration and, if recorded, ground truth and GPS.
-pub trait FrameSource: Send {
-    /// The next frame, `None` at the end. An `Err` concerns that frame only: the next call moves on.
-    fn next_frame(&mut self) -> Option<Result<StereoFrame, DatasetError>>;
-    /// The stereo calibration of the images.
-    fn rig(&self) -> &StereoRig;
+/// A recorded dataset on disk: its frames ([`FrameSource`]) and what was recorded with them.
+/// Only the on-disk readers implement it; live sources are [`FrameSource`]s alone.
+pub trait Dataset: FrameSource {
     /// Number of frames, when known up front.
     fn len(&self) -> Option<usize>;
     /// Whether the source is known to hold no frame.
@@ -56,10 +45,6 @@ pub trait FrameSource: Send {
     fn gps_log(&self) -> Option<&GpsLog>;
     /// Which layout was read.
     fn layout(&self) -> DatasetLayout;
-    /// Bottom image rows that show the car's dashboard and must be masked (0: none).
-    fn dashboard_rows(&self) -> u32 {
-        0
-    }
 }
 
 /// The on-disk layouts [`open_dataset`] recognises.
@@ -72,10 +57,6 @@ pub enum DatasetLayout {
     Kitti,
     /// EuRoC ASL: `mav0/cam0/data.csv`, `mav0/cam1/data.csv`, `sensor.yaml`s.
     Euroc,
-    /// Rendered live by the simulator (the daemon's `sim` camera); nothing on disk.
-    Simulated,
-    /// A live camera (V4L2); nothing on disk.
-    Live,
 }
 
 /// Errors of the dataset readers; each names the file and, where it applies, the line and field.
@@ -133,16 +114,11 @@ pub enum DatasetError {
 
 /// Detects the layout of `path` and opens it: `dataset.toml` → ours; `calib.txt` + `times.txt`
 /// → KITTI; `mav0/cam0/data.csv` (or `cam0/data.csv` when `path` is the `mav0` folder) → EuRoC.
-pub fn open_dataset(path: &Path) -> Result<Box<dyn FrameSource>, DatasetError> {
+pub fn open_dataset(path: &Path) -> Result<Box<dyn Dataset>, DatasetError> {
     Ok(match detect_layout(path)? {
         DatasetLayout::Ours => Box::new(OursSource::open(path)?),
         DatasetLayout::Kitti => Box::new(KittiSource::open(path)?),
         DatasetLayout::Euroc => Box::new(EurocSource::open(path)?),
-        DatasetLayout::Simulated | DatasetLayout::Live => {
-            return Err(DatasetError::UnknownLayout {
-                path: path.to_path_buf(),
-            })
-        }
     })
 }
 

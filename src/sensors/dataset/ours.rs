@@ -11,11 +11,14 @@
 //! ```
 //! `east`/`north`/`up` are in the ENU frame at the origin; `yaw` from east, counter-clockwise.
 
-use super::ground_truth::{read_groundtruth_csv, GroundTruth};
+use super::gps_log::read_gps_log;
+use super::ground_truth::read_groundtruth_csv;
 use super::text::{parse_times, read_text};
-use super::{load_frame, DatasetError, DatasetLayout, FrameSource, GpsLog, StereoFrame};
+use super::{load_frame, Dataset, DatasetError, DatasetLayout};
 use crate::camera::{rig_from_toml, StereoRig};
+use crate::drive::{GpsLog, GroundTruth};
 use crate::geo::Wgs84;
+use crate::sensors::{FrameSource, StereoFrame};
 use crate::time::Timestamp;
 use chrono::NaiveDateTime;
 use std::path::{Path, PathBuf};
@@ -193,7 +196,7 @@ impl OursSource {
         };
         let gps_path = dir.join("gps.nmea");
         let gps_log = if gps_path.is_file() {
-            Some(GpsLog::read(&gps_path, info.utc_start)?)
+            Some(read_gps_log(&gps_path, info.utc_start)?)
         } else {
             None
         };
@@ -238,6 +241,12 @@ impl FrameSource for OursSource {
         &self.rig
     }
 
+    fn dashboard_rows(&self) -> u32 {
+        self.info.dashboard_rows
+    }
+}
+
+impl Dataset for OursSource {
     fn len(&self) -> Option<usize> {
         Some(self.times_s.len())
     }
@@ -252,10 +261,6 @@ impl FrameSource for OursSource {
 
     fn layout(&self) -> DatasetLayout {
         DatasetLayout::Ours
-    }
-
-    fn dashboard_rows(&self) -> u32 {
-        self.info.dashboard_rows
     }
 }
 

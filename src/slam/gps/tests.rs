@@ -103,7 +103,7 @@ fn a_bad_config_names_its_key() {
         ..GpsConfig::default()
     };
     let e = bad.validate().expect_err("negative UERE");
-    assert!(e.to_string().starts_with("gps.uere_95_m = -1"), "{e}");
+    assert!(e.to_string().starts_with("fusion.uere_95_m = -1"), "{e}");
     let bad = GpsConfig {
         gate_chi2: f64::NAN,
         ..GpsConfig::default()

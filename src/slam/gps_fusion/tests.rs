@@ -136,7 +136,9 @@ fn drive_in(seconds: f64, faults: Faults, cfg: GpsConfig) -> Drive {
         });
         let e = LocalEstimate::at_pose(t + 1e-9, iso(&local), handover, Vec::new());
         let mut frame = front.on_estimate(&e);
-        fusion.on_estimate(&e, &mut front, &mut frame);
+        fusion
+            .on_estimate(&e, &front, &frame)
+            .apply(&e, &mut front, &mut frame);
         anchors += frame
             .requests
             .iter()

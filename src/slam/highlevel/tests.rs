@@ -74,7 +74,7 @@ fn hand_overs_become_nodes_and_each_turn_a_sift_fingerprint_at_the_next_node() {
         .iter()
         .flat_map(|f| &f.requests)
         .filter_map(|r| match r {
-            GraphRequest::Node { node, .. } => Some(*node),
+            GraphRequest::Node { node, .. } => Some(node.index()),
             GraphRequest::Sift { .. } | GraphRequest::Anchor { .. } => None,
         })
         .collect();
@@ -88,7 +88,7 @@ fn hand_overs_become_nodes_and_each_turn_a_sift_fingerprint_at_the_next_node() {
         .iter()
         .flat_map(|f| &f.requests)
         .filter_map(|r| match r {
-            GraphRequest::Sift { node } => Some(*node),
+            GraphRequest::Sift { node } => Some(node.index()),
             GraphRequest::Node { .. } | GraphRequest::Anchor { .. } => None,
         })
         .collect();

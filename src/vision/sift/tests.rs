@@ -1,6 +1,5 @@
 use super::testscene::{similarity, Scene};
 use super::*;
-use crate::sensors::dataset::read_gray_png;
 use std::f64::consts::{FRAC_PI_2, TAU};
 use std::path::PathBuf;
 
@@ -272,7 +271,26 @@ fn kitti_frame(side: &str) -> Option<GrayImage> {
         println!("SKIPPED: {} not present", path.display());
         return None;
     }
-    Some(read_gray_png(&path).expect("KITTI frame reads"))
+    Some(read_gray8_png(&path))
+}
+
+/// An 8-bit grey PNG (as the KITTI frames are), decoded with the `png` crate alone: the dataset
+/// readers' converting reader is the I/O edge's, not vision's.
+fn read_gray8_png(path: &std::path::Path) -> GrayImage {
+    let file = std::fs::File::open(path).expect("KITTI frame opens");
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .expect("KITTI frame is a PNG");
+    let mut buf = vec![0u8; reader.output_buffer_size().expect("fits in memory")];
+    let info = reader.next_frame(&mut buf).expect("KITTI frame decodes");
+    assert_eq!(
+        (info.color_type, info.bit_depth),
+        (png::ColorType::Grayscale, png::BitDepth::Eight),
+        "{}: not 8-bit grey",
+        path.display()
+    );
+    buf.truncate(info.buffer_size());
+    GrayImage::from_vec(info.width, info.height, buf).expect("pixel count matches the size")
 }
 
 #[test]

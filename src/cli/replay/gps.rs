@@ -1,15 +1,17 @@
 //! `navgate replay --gps on`: the dataset's receiver log fused at both levels
-//! ([`crate::slam::gps_fusion`]), and the rows it gives: the tangent plane of the ground truth's
-//! origin (or of the first valid fix without one), `lat`/`lon` filled, `source = fused` while
-//! fixes are being fused, `vision` while vision carries the vehicle alone, `none` before the
-//! first fixes have placed the vision frame.
+//! ([`crate::slam::gps_fusion`]) in the tangent plane of the ground truth's origin (or of the
+//! first valid fix without one): every epoch queued in the estimator before the first frame,
+//! `lat`/`lon` filled, `source = fused` while fixes are being fused, `vision` while vision
+//! carries the vehicle alone, `none` before the first fixes have placed the vision frame.
 
-use crate::eval::{Source, TrajectoryRow};
+use crate::drive::TimedFix;
+use crate::drive::{Source, TrajectoryRow};
 use crate::geo::{Enu, LocalTangentPlane, Wgs84};
-use crate::sensors::dataset::FrameSource;
-use crate::slam::gps::{measurement, GpsConfig, GpsError};
+use crate::sensors::dataset::Dataset;
+use crate::slam::gps::GpsError;
 use crate::slam::gps_fusion::GpsFusion;
 use crate::slam::graph::Pose2;
+use crate::slam::{Estimator, EstimatorError};
 use anyhow::{bail, Context};
 use std::collections::BTreeMap;
 
@@ -25,12 +27,17 @@ pub struct GpsInput {
     pub utc_start: chrono::NaiveDateTime,
 }
 
-/// The fusion for `source`'s GPS log, in the tangent plane it returns.
-pub fn gps_fusion(
-    source: &dyn FrameSource,
-    cfg: GpsConfig,
-) -> anyhow::Result<(GpsFusion, LocalTangentPlane, GpsInput)> {
-    cfg.validate()?;
+/// The receiver log of a dataset and the tangent plane its fixes are fused in.
+pub struct ReceiverLog {
+    pub origin: LocalTangentPlane,
+    /// Every epoch, on dataset time.
+    pub receiver: Vec<TimedFix>,
+    pub nmea_bad_lines: u64,
+    pub utc_start: chrono::NaiveDateTime,
+}
+
+/// `source`'s GPS log and its tangent plane.
+pub fn input(source: &dyn Dataset) -> anyhow::Result<ReceiverLog> {
     let Some(log) = source.gps_log() else {
         bail!("--gps on: the dataset has no GPS log (gps.nmea)");
     };
@@ -46,28 +53,37 @@ pub fn gps_fusion(
                 })
         })
         .context("--gps on: the GPS log has no valid fix")?;
-    let ltp = LocalTangentPlane::new(origin).context("--gps on: the tangent plane's origin")?;
-    let mut input = GpsInput {
-        epochs: log.fixes.len(),
+    let origin = LocalTangentPlane::new(origin).context("--gps on: the tangent plane's origin")?;
+    Ok(ReceiverLog {
+        origin,
+        receiver: log.fixes.clone(),
         nmea_bad_lines: log.stats.bad(),
+        utc_start: log.utc_start,
+    })
+}
+
+/// Queues every epoch of the log in `estimator`; what was usable, and the rest by reason.
+pub fn queue(estimator: &mut Estimator, log: &ReceiverLog) -> GpsInput {
+    let mut input = GpsInput {
+        epochs: log.receiver.len(),
+        nmea_bad_lines: log.nmea_bad_lines,
         utc_start: log.utc_start,
         ..GpsInput::default()
     };
-    let mut fixes = Vec::with_capacity(log.fixes.len());
-    for f in &log.fixes {
-        match measurement(&f.fix, &ltp, &cfg) {
-            Ok(m) => fixes.push((f.t_s, m)),
+    for f in &log.receiver {
+        match estimator.on_fix(f.t_s, &f.fix) {
+            Ok(()) => input.usable += 1,
             Err(e) => {
                 let reason = match e {
-                    GpsError::NotMeasured(_) => "not measured".to_string(),
+                    EstimatorError::Fusion(GpsError::NotMeasured(_)) => "not measured".to_string(),
+                    EstimatorError::Fusion(e) => e.to_string(),
                     e => e.to_string(),
                 };
                 *input.unusable.entry(reason).or_default() += 1;
             }
         }
     }
-    input.usable = fixes.len();
-    Ok((GpsFusion::new(cfg, fixes), ltp, input))
+    input
 }
 
 /// `RUNDIR/output.nmea`: what the navigator receives (see [`crate::outputs::track_nmea`]),
@@ -76,7 +92,7 @@ pub fn write_output_nmea(
     path: &std::path::Path,
     rows: &[TrajectoryRow],
     input: &GpsInput,
-    receiver: &[crate::sensors::dataset::TimedFix],
+    receiver: &[TimedFix],
 ) -> anyhow::Result<usize> {
     let gateway = crate::config::Config::default_config()?.gateway();
     let cycles = crate::outputs::track_nmea::track_cycles(
@@ -94,7 +110,8 @@ pub fn write_output_nmea(
     Ok(cycles.len())
 }
 
-/// The row of a frame whose vehicle is at `world_from_vehicle` (the high level's world).
+/// The row of a frame whose vehicle is at `world_from_vehicle` (the high level's world),
+/// placed by the fusion's final alignment (the corrected map).
 pub fn fused_row(
     t_s: f64,
     world_from_vehicle: &Pose2,
