@@ -6,8 +6,9 @@
 //!   "navgate-core" thread: GatewayCore (decoder → epochs → output policy), ticks every ≤ 10 ms
 //!   ──Cycle (bounded 4, try_send: a stale cycle is dropped and counted)──▶ outputs::nmea_port
 //! with a camera (vision_stage):
-//!   "navgate-camera" ──CameraFrame (bounded 4, drop oldest)──▶ "navgate-slam" (LiveSlam, both
-//!   levels + GPS; MLR on "navgate-graph") ──FrameNews (watch)──▶ core; core ──GpsFix──▶ slam
+//!   "navgate-camera" ──CameraFrame (bounded 4, drop oldest)──▶ "navgate-slam" (LiveSlam: the
+//!   [`crate::slam::Estimator`] on the pipeline's clock; its graph jobs on "navgate-graph")
+//!   ──FrameNews (watch)──▶ core; core ──GpsFix──▶ slam
 //! ```
 //! The core emits a cycle at once when a receiver epoch completes (a fix is never delayed by
 //! the SLAM) and on its own schedule between epochs; each cycle carries the SLAM's latest
@@ -21,11 +22,12 @@
 //! time free of other stages' work. The panel's HTTP server, when it comes, is the natural
 //! place for an async runtime, fed from [`Snapshot`].
 //!
-//! `navgate replay` ([`replay_dataset`]): a frame-decoding thread feeds the SLAM on the calling
-//! thread through a bounded queue; with the high level, a `navgate-graph` worker
-//! ([`GraphWorker`]) takes the fingerprint nodes and SIFT fingerprints (bounded
-//! [`GRAPH_QUEUE`]; a node is never dropped, a SIFT fingerprint is when the worker lags) and
-//! sends back MLR's corrected node poses, which the frame loop picks up without waiting.
+//! `navgate replay` ([`replay_dataset`]): a frame-decoding thread feeds the estimator on the
+//! calling thread through a bounded queue; with the high level, a `navgate-graph` worker
+//! ([`GraphWorker`]) does its jobs (bounded [`GRAPH_QUEUE`]) in lockstep, at most
+//! [`REPLAY_LAG_FRAMES`] frames behind, so that a replay gives the same numbers on every run
+//! ([`GraphPacing`]). This module holds only threads, queues and clocks: what a frame does is
+//! the estimator's.
 //!
 //! A regular file as GPS input is replayed on the 9600-baud fake clock of
 //! [`crate::gateway::replay`] (deterministic, as fast as the machine goes; pass-through only).
