@@ -8,7 +8,7 @@
 use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::{Matrix3, Matrix4, SMatrix, UnitQuaternion, Vector3};
 use navgate::camera::StereoRig;
-use navgate::slam::measurement::{landmark_in_vehicle, stereo_pixels_of_landmark};
+use navgate::slam::lowlevel::measurement::{landmark_in_vehicle, stereo_pixels_of_landmark};
 use navgate::slam::{Ekf, MotionNoise, PixelMeasurement, PointMeasurement, VehicleState};
 
 const NOISE: MotionNoise = MotionNoise {

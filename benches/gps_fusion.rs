@@ -9,11 +9,11 @@ use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion
 use nalgebra::{Isometry3, Matrix2, Matrix3, Translation3, UnitQuaternion, Vector2, Vector3};
 use navgate::geo::{Enu, LocalTangentPlane, Wgs84};
 use navgate::nmea::{FixQuality, GpsFix, GstSigma};
-use navgate::slam::fingerprint::FingerprintConfig;
-use navgate::slam::gps::{measurement, GpsConfig, GpsMeasurement};
-use navgate::slam::gps_fusion::GpsFusion;
+use navgate::slam::fusion::frame::GpsFusion;
+use navgate::slam::fusion::gps::{measurement, GpsConfig, GpsMeasurement};
 use navgate::slam::graph::Pose2;
-use navgate::slam::handover::Handover;
+use navgate::slam::highlevel::fingerprint::FingerprintConfig;
+use navgate::slam::highlevel::handover::Handover;
 use navgate::slam::highlevel::HighLevel;
 use navgate::slam::LocalEstimate;
 use navgate::time::Timestamp;

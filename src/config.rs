@@ -96,7 +96,7 @@ pub struct Config {
     /// [`Config::estimator`] at load).
     #[serde(default)]
     pub slam: toml::Table,
-    /// The GPS fusion: any key of [`crate::slam::gps::GpsConfig`].
+    /// The GPS fusion: any key of [`crate::slam::fusion::gps::GpsConfig`].
     #[serde(default)]
     pub fusion: toml::Table,
 }

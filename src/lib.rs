@@ -16,8 +16,10 @@
 //!   epipolar geometry), calibration file formats (ours, OpenCV, KITTI, EuRoC), and live stereo
 //!   capture's pure side ([`camera::stereo_capture`]: pairing by timestamp, side-by-side, YUYV).
 //! - [`vision`]: grey images and feature detection.
-//! - [`slam`]: the low level (EKF of one sub-map), the high level (fingerprints, SIFT loops, MLR)
-//!   and the GPS fusion at both levels.
+//! - [`slam`]: the low level ([`slam::lowlevel`]: the EKF of one sub-map), the high level
+//!   ([`slam::highlevel`]: fingerprints, hand-overs, SIFT loops), the GPS fusion at both levels
+//!   ([`slam::fusion`]), the pose graphs and MLR ([`slam::graph`]), and the [`slam::Estimator`]
+//!   that owns them ([`slam::estimator`]).
 //! - [`sim`]: the simulated city (scenarios, city builder, route, renderer, GPS error model;
 //!   [`sim::world::SimWorld`] renders any frame of a drive).
 //! - [`drive`]: the value types of a recorded or simulated drive that the core, the evaluation

@@ -38,7 +38,7 @@ use crate::nmea::NmeaStats;
 use crate::outputs::nmea_port::{Cycle, NmeaOutput, OutputCounters, OutputTarget};
 use crate::sensors::gps_serial::{spawn_gps_reader, GpsInputSpec, SourceEvent};
 use crate::sensors::FrameSource;
-use crate::slam::topo::{SiftOutcome, Topo};
+use crate::slam::highlevel::topo::{SiftOutcome, Topo};
 use crate::slam::{Estimator, FrameResult};
 use crate::time::Timestamp;
 use crate::vision::GrayImage;
@@ -356,7 +356,7 @@ pub fn replay_dataset(
     };
     let mut worker = topo.map(|t| GraphWorker::spawn(t, pacing)).transpose()?;
     let mut out = ReplayOutcome::default();
-    let mut take = |news: Vec<crate::slam::topo::GraphNews>, est: &mut Estimator| {
+    let mut take = |news: Vec<crate::slam::highlevel::topo::GraphNews>, est: &mut Estimator| {
         for n in news {
             out.sift.extend(est.on_graph_news(n));
         }

@@ -147,7 +147,8 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "KEY=VALUE")]
     pub slam: Vec<String>,
     /// Any GPS fusion parameter with `--gps on`, as TOML (`--fusion gate_chi2=0 --fusion
-    /// 'heading="kalman"'`); keys are those of `slam::gps::GpsConfig` (the config's `[fusion]`).
+    /// 'heading="kalman"'`); keys are those of `slam::fusion::gps::GpsConfig` (the config's
+    /// `[fusion]`).
     #[arg(long, value_name = "KEY=VALUE")]
     pub fusion: Vec<String>,
     /// Print progress on stderr even when it is not a terminal (on a terminal it always is).

@@ -13,7 +13,7 @@
 //!   so a replay gives the same numbers on every run and every machine.
 
 use super::PipelineError;
-use crate::slam::topo::{GraphJob, GraphNews, Topo};
+use crate::slam::highlevel::topo::{GraphJob, GraphNews, Topo};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
 use std::time::Duration;
 

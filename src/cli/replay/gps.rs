@@ -1,5 +1,5 @@
 //! `navgate replay --gps on`: the dataset's receiver log fused at both levels
-//! ([`crate::slam::gps_fusion`]) in the tangent plane of the ground truth's origin (or of the
+//! ([`crate::slam::fusion::frame`]) in the tangent plane of the ground truth's origin (or of the
 //! first valid fix without one): every epoch queued in the estimator before the first frame,
 //! `lat`/`lon` filled, `source = fused` while fixes are being fused, `vision` while vision
 //! carries the vehicle alone, `none` before the first fixes have placed the vision frame.
@@ -8,8 +8,8 @@ use crate::drive::TimedFix;
 use crate::drive::{Source, TrajectoryRow};
 use crate::geo::{Enu, LocalTangentPlane, Wgs84};
 use crate::sensors::dataset::Dataset;
-use crate::slam::gps::GpsError;
-use crate::slam::gps_fusion::GpsFusion;
+use crate::slam::fusion::frame::GpsFusion;
+use crate::slam::fusion::gps::GpsError;
 use crate::slam::graph::Pose2;
 use crate::slam::{Estimator, EstimatorError};
 use anyhow::{bail, Context};

@@ -6,9 +6,9 @@ use super::rows::{vision_row, LocalRow};
 use crate::drive::TrajectoryRow;
 use crate::eval::write_trajectory_csv;
 use crate::geo::LocalTangentPlane;
-use crate::slam::fingerprint::FingerprintId;
-use crate::slam::gps_fusion::GpsFusion;
-use crate::slam::topo::{SiftOutcome, Topo};
+use crate::slam::fusion::frame::GpsFusion;
+use crate::slam::highlevel::fingerprint::FingerprintId;
+use crate::slam::highlevel::topo::{SiftOutcome, Topo};
 use anyhow::Context;
 use std::fmt::Write as _;
 

@@ -24,7 +24,7 @@ use crate::eval::write_trajectory_csv;
 use crate::pipeline::replay_dataset;
 use crate::sensors::dataset::{open_dataset, write_rgb_png};
 use crate::slam::highlevel::GraphRequest;
-use crate::slam::overlay::overlay;
+use crate::slam::lowlevel::overlay::overlay;
 use crate::slam::{Estimator, EstimatorConfig};
 use anyhow::{bail, Context};
 use rows::{LocalRow, Tally};

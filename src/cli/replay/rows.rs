@@ -3,8 +3,8 @@
 
 use crate::drive::{Source, TrajectoryRow};
 use crate::slam::graph::Pose2;
-use crate::slam::handover::planar_pose;
-use crate::slam::highlevel::{scaled, HighLevelFrame};
+use crate::slam::highlevel::frame::{scaled, HighLevelFrame};
+use crate::slam::highlevel::handover::planar_pose;
 use crate::slam::{LocalEstimate, Placement};
 use std::fmt::Write as _;
 

@@ -12,16 +12,16 @@
 //! One frame (thesis §5.1-5.7): a fix due starts a new fingerprint, so that the fingerprints
 //! are in step with the fixes; the low level steps (ch. 4); the graph's latest correction
 //! replaces the node poses; the high level places the vehicle through its node; the due fix is
-//! fused into the new node (§5.7, [`super::gps_fusion`]); the high level's requests become the
+//! fused into the new node (§5.7, [`super::fusion::frame`]); the high level's requests become the
 //! graph's jobs; a hand-over it asks for (a SIFT fingerprint due) goes back to the low level.
 
-use super::fingerprint::FingerprintConfig;
-use super::gps::{measurement, GpsConfig, GpsError};
-use super::gps_fusion::{GpsFusion, GpsFusionStats};
+use super::fusion::frame::{GpsFusion, GpsFusionStats};
+use super::fusion::gps::{measurement, GpsConfig, GpsError};
 use super::graph::Pose2;
+use super::highlevel::fingerprint::FingerprintConfig;
+use super::highlevel::loop_closure::LoopConfig;
+use super::highlevel::topo::{GraphJob, GraphNews, SiftOutcome, Topo};
 use super::highlevel::{GraphRequest, HighLevel, HighLevelFrame};
-use super::loop_closure::LoopConfig;
-use super::topo::{GraphJob, GraphNews, SiftOutcome, Topo};
 use super::{ConfigError, LocalEstimate, LowLevel, LowLevelConfig};
 use crate::camera::StereoRig;
 use crate::geo::{Enu, LocalTangentPlane, Wgs84};
