@@ -11,6 +11,7 @@ use crate::sim::texture::{
     GRAVEL_PHOTO_METRES_PER_TEXEL,
 };
 use anyhow::{bail, Context};
+use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -159,7 +160,8 @@ pub(super) fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
         seconds: args.seconds,
         from_s: args.from,
         threads: args.threads,
-        progress: true,
+        // A progress line is for a person watching: not for a pipe or a log.
+        progress: std::io::stderr().is_terminal(),
         ..SimOptions::default()
     };
     let summary = write_dataset(&sc, &text, &rig, &photos, &args.out, &opts)
