@@ -178,6 +178,15 @@ impl EvalReport {
             "outage_error_max_m": self.outage_error_max_m(),
             "outage_error_pct_max": self.outage_error_pct_max(),
             "outage_exit_errors_m": self.outages.iter().map(|o| o.exit_error_m).collect::<Vec<_>>(),
+            // Each outage with its length, so that an exit can be judged against the distance
+            // carried (the fusion suite's criterion: ≤ 1 % of the distance + 2 m).
+            "outage_list": self.outages.iter().map(|o| serde_json::json!({
+                "t_start_s": o.t_start_s,
+                "t_end_s": o.t_end_s,
+                "distance_m": o.distance_m,
+                "max_error_m": o.max_error_m,
+                "exit_error_m": o.exit_error_m,
+            })).collect::<Vec<_>>(),
             "median_frame_ms": self.timing.map(|t| t.median_ms),
             "p99_frame_ms": self.timing.map(|t| t.p99_ms),
         })
