@@ -241,7 +241,11 @@ fn outages_are_found_and_their_error_grows_with_distance() {
     let list = json["outage_list"].as_array().expect("outage_list");
     assert_eq!(list.len(), 2);
     assert_eq!(list[0]["t_start_s"].as_f64(), Some(19.0));
-    assert!(close(list[0]["distance_m"].as_f64().expect("distance"), 120.0, 1e-9));
+    assert!(close(
+        list[0]["distance_m"].as_f64().expect("distance"),
+        120.0,
+        1e-9
+    ));
     assert_eq!(list[0]["exit_error_m"].as_f64(), o.exit_error_m);
     // At the 49 valid fix epochs only t = 31 s (the outage's end, 6 m off) has an error.
     let (at_fixes, n) = r.at_fix_epochs.expect("a GPS log");

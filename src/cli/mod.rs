@@ -166,9 +166,22 @@ pub struct ReplayArgs {
 
 #[derive(Debug, clap::Args)]
 pub struct SimArgs {
-    /// A shipped scenario (city-loop, bus-line, open-road, canyon) or a scenario TOML file.
-    #[arg(long, value_name = "NAME|FILE")]
-    pub scenario: String,
+    /// A shipped scenario (city-loop, bus-line, open-road, canyon, highway) or a scenario TOML
+    /// file.
+    #[arg(
+        long,
+        value_name = "NAME|FILE",
+        required_unless_present = "random",
+        conflicts_with = "random"
+    )]
+    pub scenario: Option<String>,
+    /// Instead of --scenario: a scenario drawn from this seed (written to DIR/scenario.toml, so
+    /// `--scenario DIR/scenario.toml` renders the same dataset).
+    #[arg(long, value_name = "SEED")]
+    pub random: Option<u64>,
+    /// With --random: about how long the drive lasts, minutes.
+    #[arg(long, value_name = "M", default_value_t = 3.0, requires = "random")]
+    pub minutes: f64,
     /// Output folder (created).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,

@@ -1,10 +1,13 @@
 //! `navgate sim`: renders a scenario into a dataset in our layout; the last stdout line is a
-//! JSON summary (`frames, seconds, fps_rendered, out, gps_fixes, outage_seconds`).
+//! JSON summary (`frames, seconds, fps_rendered, out, gps_fixes, outage_seconds, gps_error,
+//! scenario`: the scenario file written into the dataset). `--random SEED` draws the scenario
+//! ([`generate`]) instead of loading one.
 
 use super::SimArgs;
 use crate::camera::{rig_from_toml, CameraIntrinsics, StereoRig};
 use crate::sensors::dataset::read_gray_png;
 use crate::sensors::sim_writer::{write_dataset, SimOptions};
+use crate::sim::scenario::generate::{generate, to_toml};
 use crate::sim::scenario::{Scenario, BUILTIN};
 use crate::sim::texture::{
     texture_from_gray, Photos, BRICK_PHOTO_METRES_PER_TEXEL, GRASS_PHOTO_METRES_PER_TEXEL,
@@ -127,7 +130,15 @@ pub fn sim_world(
 }
 
 pub(super) fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
-    let (mut sc, text, base) = load_scenario(&args.scenario)?;
+    let (mut sc, text, base) = match (&args.scenario, args.random) {
+        (_, Some(seed)) => {
+            let sc = generate(seed, args.minutes)?;
+            let text = to_toml(&sc)?;
+            (sc, text, None)
+        }
+        (Some(name), None) => load_scenario(name)?,
+        (None, None) => bail!("give --scenario NAME|FILE or --random SEED"),
+    };
     if let Some(r) = &args.resolution {
         (sc.camera.width, sc.camera.height) = parse_resolution(r)?;
     }
@@ -166,6 +177,14 @@ pub(super) fn sim(args: SimArgs) -> anyhow::Result<ExitCode> {
     };
     let summary = write_dataset(&sc, &text, &rig, &photos, &args.out, &opts)
         .with_context(|| format!("writing the dataset to {}", args.out.display()))?;
-    println!("{}", serde_json::to_string(&summary)?);
+    // The summary plus the scenario file the dataset holds (what `--scenario` reproduces).
+    let mut json = serde_json::to_value(&summary)?;
+    if let Some(obj) = json.as_object_mut() {
+        obj.insert(
+            "scenario".into(),
+            serde_json::Value::String(args.out.join("scenario.toml").display().to_string()),
+        );
+    }
+    println!("{}", serde_json::to_string(&json)?);
     Ok(ExitCode::SUCCESS)
 }

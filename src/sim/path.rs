@@ -76,13 +76,14 @@ struct Corner {
 
 impl Path {
     /// Through `nodes` (a closed loop when `closed`), `lane_offset(width)` right of each street's
-    /// centre line, corners rounded with radius `turn_radius_m` (reduced to fit short legs).
+    /// centre line, the corner at `nodes[k]` rounded with radius `turn_radius_m(k)` (reduced to
+    /// 0.45 of the shorter leg; the scenario check rejects radii that need it beyond 30 m).
     pub fn new(
         grid: &Grid,
         nodes: &[Node],
         closed: bool,
         lane_offset: impl Fn(f64) -> f64,
-        turn_radius_m: f64,
+        turn_radius_m: impl Fn(usize) -> f64,
     ) -> Self {
         let n = nodes.len();
         let pts: Vec<[f64; 2]> = nodes.iter().map(|k| grid.node_xy(*k)).collect();
@@ -117,7 +118,7 @@ impl Path {
             }
             let c = add(add(pts[k], right(din), offs[kin]), right(dout), offs[kout]);
             let along_shift = (c[0] - pts[k][0]) * din[0] + (c[1] - pts[k][1]) * din[1];
-            let r = turn_radius_m.min(0.45 * leg_len[kin].min(leg_len[kout]));
+            let r = turn_radius_m(k).min(0.45 * leg_len[kin].min(leg_len[kout]));
             let entry = add(c, din, -r);
             let exit = add(c, dout, r);
             let left = [-din[1], din[0]];
@@ -260,7 +261,7 @@ mod tests {
             .expect("shipped")
             .expect("valid");
         let g = Grid::new(&s.city);
-        let p = Path::new(&g, &s.route.waypoints, true, |w| w / 4.0, 8.0);
+        let p = Path::new(&g, &s.route.waypoints, true, |w| w / 4.0, |_| 8.0);
         let ds = 0.05;
         let mut prev = p.at(0.0);
         let mut x = ds;

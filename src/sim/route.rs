@@ -76,7 +76,7 @@ impl Route {
             &r.waypoints,
             true,
             |w| r.lane_offset_m.unwrap_or(w / 4.0),
-            r.turn_radius_m,
+            |k| r.corner_radius_m(k),
         );
         let lap_len = path.length_m;
         let total = lap_len * f64::from(r.laps);

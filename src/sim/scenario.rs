@@ -8,11 +8,14 @@
 //! stretch of one street between two of its intersections.
 
 use chrono::{DateTime, Utc};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 mod check;
+mod corners;
+pub mod generate;
 mod gps_vehicle;
 
+pub use corners::{largest_corner_radius_m, CAR_HALF_WIDTH_M};
 pub use gps_vehicle::{GpsSection, VehicleKind, VehicleSection};
 
 /// Intersection `[i, j]` of the grid.
@@ -21,7 +24,7 @@ pub type Node = [u32; 2];
 pub type Span = [Node; 2];
 
 /// The shipped scenarios, embedded so the binary works from anywhere.
-pub const BUILTIN: [(&str, &str); 4] = [
+pub const BUILTIN: [(&str, &str); 5] = [
     (
         "city-loop",
         include_str!("../../config/scenarios/city-loop.toml"),
@@ -35,6 +38,10 @@ pub const BUILTIN: [(&str, &str); 4] = [
         include_str!("../../config/scenarios/open-road.toml"),
     ),
     ("canyon", include_str!("../../config/scenarios/canyon.toml")),
+    (
+        "highway",
+        include_str!("../../config/scenarios/highway.toml"),
+    ),
 ];
 
 /// The text of a shipped scenario.
@@ -63,7 +70,7 @@ pub enum ScenarioError {
 }
 
 /// One simulated drive.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     pub scenario: Meta,
@@ -83,7 +90,7 @@ pub struct Scenario {
     pub vehicle: Vec<VehicleSection>,
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Meta {
     pub name: String,
@@ -93,11 +100,11 @@ pub struct Meta {
     /// Dataset time 0 (RFC 3339).
     pub utc_start: DateTime<Utc>,
     /// Length of the dataset, seconds; default: until the route ends (then the car stays parked).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub duration_s: Option<f64>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Origin {
     pub lat_deg: f64,
@@ -109,7 +116,7 @@ pub struct Origin {
     pub geoid_sep_m: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraSection {
     /// `config/rigs/NAME.toml`, or a path (relative to the scenario file).
@@ -135,7 +142,7 @@ fn default_dashboard_fraction() -> f64 {
 }
 
 /// Sun and sky of one lap. Units: a horizontal surface under a zenith sun of `sun = 1` receives 1.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Lighting {
     /// Local solar time, hours; the sun's elevation and azimuth follow from it, the origin's
@@ -154,7 +161,7 @@ fn default_sky() -> f64 {
     0.35
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CitySection {
     /// East-west size of each block column, metres (one per column).
@@ -180,7 +187,7 @@ fn default_sidewalk() -> f64 {
     3.0
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BuildingSection {
     pub height_m: [f64; 2],
@@ -203,7 +210,7 @@ impl Default for BuildingSection {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FurnitureSection {
     pub trees_per_100m: f64,
@@ -222,14 +229,14 @@ impl Default for FurnitureSection {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CanyonSection {
     pub spans: Vec<Span>,
     pub height_m: [f64; 2],
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RouteSection {
     /// Intersections in driving order; consecutive ones (and the last and the first) share a
@@ -241,7 +248,7 @@ pub struct RouteSection {
     #[serde(default = "default_turn_radius")]
     pub turn_radius_m: f64,
     /// Distance right of the street's centre line; default a quarter of the street width.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lane_offset_m: Option<f64>,
     #[serde(default = "default_accel")]
     pub max_accel_mps2: f64,
@@ -253,6 +260,19 @@ pub struct RouteSection {
     pub speed_limit: Vec<SpeedLimitSection>,
     #[serde(default)]
     pub stop: Vec<StopSection>,
+    /// Corners with their own radius (highway curves); the others use `turn_radius_m`.
+    #[serde(default)]
+    pub curve: Vec<CurveSection>,
+}
+
+impl RouteSection {
+    /// Corner radius at `waypoints[k]`: its `[[route.curve]]`, else `turn_radius_m`.
+    pub fn corner_radius_m(&self, k: usize) -> f64 {
+        self.curve
+            .iter()
+            .find(|c| c.waypoint == k)
+            .map_or(self.turn_radius_m, |c| c.radius_m)
+    }
 }
 
 fn one_u32() -> u32 {
@@ -271,26 +291,35 @@ fn default_lateral() -> f64 {
     2.0
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpeedLimitSection {
     pub spans: Vec<Span>,
     pub kmh: f64,
 }
 
+/// A corner rounded with its own radius: the turn at `waypoints[waypoint]`. The arc must fit
+/// the leg lengths and stay on the street surface (inside a tunnel: between its walls).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurveSection {
+    pub waypoint: usize,
+    pub radius_m: f64,
+}
+
 /// A traffic light: stop (0 km/h) before entering `waypoints[waypoint]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StopSection {
     pub waypoint: usize,
     pub duration_s: f64,
     /// Laps (1-based) in which the light is red; default every lap.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub laps: Option<Vec<u32>>,
 }
 
 /// Covered street segments: walls, ceiling, ceiling lamps; no GPS inside.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TunnelSection {
     pub spans: Vec<Span>,
@@ -320,7 +349,7 @@ fn default_lamp_emissive() -> f64 {
 }
 
 /// Streets where the receiver has no fix (narrow streets, overpasses).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutageSection {
     pub spans: Vec<Span>,

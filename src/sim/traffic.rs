@@ -57,7 +57,7 @@ impl Traffic {
                     &v.waypoints,
                     false,
                     |w| v.lane_offset_m.unwrap_or(w / 4.0),
-                    8.0,
+                    |_| 8.0,
                 ),
                 speed_mps: v.speed_kmh / 3.6,
                 start_t_s: v.start_t_s,

@@ -159,3 +159,32 @@ fn city_loop_is_about_two_kilometres_driven_three_times() {
     );
     assert!(route.laps >= 3);
 }
+
+#[test]
+fn highway_speeds_slow_for_large_radius_corners() {
+    let sc = Scenario::builtin("highway")
+        .expect("shipped")
+        .expect("valid");
+    let route = Route::new(&sc, &Grid::new(&sc.city));
+    let a_lat = sc.route.max_lateral_mps2;
+    let (mut v_top, mut v_curve, mut in_curve) = (0.0f64, 0.0f64, false);
+    let mut t = 0.0;
+    while t <= route.end_t_s {
+        let st = route.state(t);
+        v_top = v_top.max(st.speed_mps);
+        let lat = st.speed_mps.powi(2) * st.curvature.abs();
+        assert!(lat <= a_lat + 1e-6, "lateral {lat} m/s² at t = {t}");
+        // The 55 m curve inside the tunnel (a left turn: curvature +1/55).
+        if (st.curvature - 1.0 / 55.0).abs() < 1e-9 {
+            in_curve = true;
+            v_curve = v_curve.max(st.speed_mps);
+        }
+        t += 0.05;
+    }
+    assert!(v_top * 3.6 > 125.0, "top speed {} km/h", v_top * 3.6);
+    assert!(in_curve, "drives the tunnel curve");
+    assert!(
+        v_curve <= (a_lat * 55.0).sqrt() + 1e-6 && v_curve > 0.8 * (a_lat * 55.0).sqrt(),
+        "curve speed {v_curve} m/s"
+    );
+}

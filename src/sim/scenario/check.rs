@@ -11,7 +11,7 @@ pub(super) struct Check {
     pub allowed: String,
 }
 
-fn fail<T>(
+pub(super) fn fail<T>(
     key: impl Into<String>,
     value: impl std::fmt::Debug,
     allowed: impl Into<String>,
@@ -166,6 +166,7 @@ impl Scenario {
             within(&format!("{key}.light"), t.light, 0.0, 1.0)?;
             within(&format!("{key}.lamp_emissive"), t.lamp_emissive, 0.0, 5.0)?;
         }
+        super::corners::check_corners(self)?;
         for (k, z) in self.outage.iter().enumerate() {
             grid.spans(&format!("outage[{k}].spans"), &z.spans)?;
         }
@@ -180,7 +181,7 @@ impl Scenario {
                 );
             }
             grid.path(&format!("{key}.waypoints"), &v.waypoints, false)?;
-            within(&format!("{key}.speed_kmh"), v.speed_kmh, 1.0, 80.0)?;
+            within(&format!("{key}.speed_kmh"), v.speed_kmh, 1.0, 130.0)?;
             within(&format!("{key}.start_t_s"), v.start_t_s, -3600.0, 86_400.0)?;
             if let Some(l) = v.lane_offset_m {
                 within(&format!("{key}.lane_offset_m"), l, -10.0, 10.0)?;
@@ -251,7 +252,7 @@ impl Scenario {
                 return fail(key, v, format!("{n} widths (one per street: blocks + 1)"));
             }
             for (k, w) in v.iter().enumerate() {
-                within(&format!("{key}[{k}]"), *w, 8.0, 20.0)?;
+                within(&format!("{key}[{k}]"), *w, 8.0, 30.0)?;
             }
         }
         within("city.sidewalk_m", c.sidewalk_m, 0.0, 6.0)?;
@@ -299,8 +300,8 @@ impl Scenario {
         if !(1..=50).contains(&r.laps) {
             return fail("route.laps", r.laps, "1 to 50");
         }
-        within("route.speed_limit_kmh", r.speed_limit_kmh, 5.0, 50.0)?;
-        within("route.turn_radius_m", r.turn_radius_m, 3.0, 30.0)?;
+        within("route.speed_limit_kmh", r.speed_limit_kmh, 5.0, 130.0)?;
+        within("route.turn_radius_m", r.turn_radius_m, 3.0, 300.0)?;
         if let Some(l) = r.lane_offset_m {
             within("route.lane_offset_m", l, 0.0, 5.0)?;
         }
@@ -309,7 +310,28 @@ impl Scenario {
         within("route.max_lateral_mps2", r.max_lateral_mps2, 0.5, 6.0)?;
         for (k, l) in r.speed_limit.iter().enumerate() {
             grid.spans(&format!("route.speed_limit[{k}].spans"), &l.spans)?;
-            within(&format!("route.speed_limit[{k}].kmh"), l.kmh, 5.0, 50.0)?;
+            within(&format!("route.speed_limit[{k}].kmh"), l.kmh, 5.0, 130.0)?;
+        }
+        for (k, c) in r.curve.iter().enumerate() {
+            let key = format!("route.curve[{k}]");
+            if c.waypoint >= r.waypoints.len() {
+                return fail(
+                    format!("{key}.waypoint"),
+                    c.waypoint,
+                    format!(
+                        "an index into route.waypoints, 0 to {}",
+                        r.waypoints.len() - 1
+                    ),
+                );
+            }
+            if r.curve[..k].iter().any(|o| o.waypoint == c.waypoint) {
+                return fail(
+                    format!("{key}.waypoint"),
+                    c.waypoint,
+                    "a waypoint no earlier [[route.curve]] names",
+                );
+            }
+            within(&format!("{key}.radius_m"), c.radius_m, 3.0, 300.0)?;
         }
         for (k, s) in r.stop.iter().enumerate() {
             if s.waypoint >= r.waypoints.len() {

@@ -1,11 +1,11 @@
 //! The `[gps]` and `[[vehicle]]` sections of a scenario.
 
 use super::Node;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// The receiver. Defaults are calibrated against a real phone chipset drive (GSDC 2021,
 /// 2020-05-14-US-MTV-1; see `gps_model`).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GpsSection {
     /// Per-axis σ of the first-order Gauss-Markov bias, metres.
@@ -52,7 +52,7 @@ impl Default for GpsSection {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VehicleKind {
     Bus,
@@ -60,7 +60,7 @@ pub enum VehicleKind {
 }
 
 /// A moving box (bus, overtaking car) driving its own waypoints at constant speed.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleSection {
     pub kind: VehicleKind,
@@ -69,6 +69,6 @@ pub struct VehicleSection {
     /// Dataset time at which it leaves its first waypoint (it is absent before and after).
     pub start_t_s: f64,
     /// Right of the centre line, metres (negative: left); default a quarter of the street width.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lane_offset_m: Option<f64>,
 }

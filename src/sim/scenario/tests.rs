@@ -69,10 +69,10 @@ fn wrong_type_and_missing_key_are_named() {
 fn out_of_range_values_name_key_value_and_allowed() {
     let msg = error_of(&edited(
         "ns_street_widths_m = [14.0, 12.0,",
-        "ns_street_widths_m = [14.0, 25.0,",
+        "ns_street_widths_m = [14.0, 35.0,",
     ));
     assert!(
-        msg.contains("`city.ns_street_widths_m[1]` = 25") && msg.contains("8 to 20"),
+        msg.contains("`city.ns_street_widths_m[1]` = 35") && msg.contains("8 to 30"),
         "{msg}"
     );
     let msg = error_of(&edited(
@@ -93,9 +93,9 @@ fn out_of_range_values_name_key_value_and_allowed() {
         msg.contains("city.buildings.height_m") && msg.contains("40"),
         "{msg}"
     );
-    let msg = error_of(&edited("speed_limit_kmh = 40.0", "speed_limit_kmh = 80.0"));
+    let msg = error_of(&edited("speed_limit_kmh = 40.0", "speed_limit_kmh = 140.0"));
     assert!(
-        msg.contains("route.speed_limit_kmh") && msg.contains("5 to 50"),
+        msg.contains("route.speed_limit_kmh") && msg.contains("5 to 130"),
         "{msg}"
     );
     let msg = error_of(&edited("waypoint = 3", "waypoint = 8"));
@@ -164,5 +164,34 @@ fn lighting_repeats_the_last_entry_for_later_laps() {
     assert_ne!(
         s.lighting_for_lap(0).time_of_day_h,
         s.lighting_for_lap(1).time_of_day_h
+    );
+}
+
+#[test]
+fn highway_limits_and_corner_radii_that_do_not_fit_are_named() {
+    let hw = builtin("highway").expect("shipped");
+    let s = Scenario::from_toml(hw, "highway.toml").expect("valid");
+    assert_eq!(s.route.speed_limit_kmh, 130.0);
+    let msg = error_of(&hw.replacen("radius_m = 55.0", "radius_m = 120.0", 1));
+    assert!(
+        msg.contains("`route.curve[0].radius_m` = 120") && msg.contains("at most 56.3 m"),
+        "{msg}"
+    );
+    let msg = error_of(&hw.replacen("turn_radius_m = 14.0", "turn_radius_m = 20.0", 1));
+    assert!(
+        msg.contains("`route.turn_radius_m`") && msg.contains("tunnel walls"),
+        "{msg}"
+    );
+    let msg = error_of(&hw.replacen("radius_m = 55.0", "radius_m = 301.0", 1));
+    assert!(
+        msg.contains("route.curve[0].radius_m") && msg.contains("3 to 300"),
+        "{msg}"
+    );
+    let msg = error_of(&hw.replacen("waypoint = 5\n", "waypoint = 1\n", 1));
+    assert!(msg.contains("route.curve[1].waypoint"), "{msg}");
+    let msg = error_of(&hw.replacen("speed_kmh = 100.0", "speed_kmh = 131.0", 1));
+    assert!(
+        msg.contains("vehicle[0].speed_kmh") && msg.contains("1 to 130"),
+        "{msg}"
     );
 }
