@@ -72,7 +72,8 @@ def scenario(spec, work, minutes, seconds):
     fusion = ((on.get("gps") or {}).get("fusion")) or {}
     return {
         "scenario": name,
-        "command": " ".join(map(str, sim[:3] + (sim[5:] if kind == "random" else []))),
+        # The command that renders the row's dataset (its output folder left out).
+        "command": " ".join(map(str, sim[:5] if kind == "random" else [*sim[:3], *sim[5:]])),
         "frames": rendered.get("frames"),
         "outage_seconds": rendered.get("outage_seconds"),
         "raw_at_fixes_m": raw.get("mean_error_at_fixes_m"),
