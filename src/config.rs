@@ -6,6 +6,7 @@
 use crate::gateway::GatewayConfig;
 use crate::nmea::{EmitConfig, NmeaVersion, SentenceSet, Talker};
 use crate::slam::EstimatorConfig;
+use layers::{merge, parse_table, set, with_keys};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -57,32 +58,6 @@ impl ConfigError {
             e => e,
         }
     }
-}
-
-/// `base` with the keys of `keys` (the config's `[section]`) applied, each replacing the
-/// value of the same key; an unknown key or a value of the wrong type names `section.key`.
-fn with_keys<T>(base: &T, keys: &toml::Table, section: &str) -> Result<T, ConfigError>
-where
-    T: Serialize + serde::de::DeserializeOwned,
-{
-    let field = |key: String, message: String| ConfigError::Field {
-        origin: String::new(),
-        key: format!("{section}.{key}"),
-        message,
-    };
-    let mut table = toml::Table::try_from(base).map_err(|e| field(String::new(), e.to_string()))?;
-    for (key, value) in keys {
-        if !table.contains_key(key) {
-            let known: Vec<&str> = table.keys().map(String::as_str).collect();
-            return Err(field(
-                key.clone(),
-                format!("unknown key; known: {}", known.join(", ")),
-            ));
-        }
-        table.insert(key.clone(), value.clone());
-    }
-    serde_path_to_error::deserialize(toml::Value::Table(table))
-        .map_err(|e| field(e.path().to_string(), e.into_inner().to_string()))
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -172,44 +147,6 @@ pub struct LogConfig {
 }
 
 const SECTIONS: [&str; 6] = ["gps", "camera", "output", "log", "slam", "fusion"];
-
-/// Deep-merges `over` into `base` (tables merge key by key; other values replace).
-fn merge(base: &mut toml::Table, over: toml::Table) {
-    for (k, v) in over {
-        match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
-            (_, v) => {
-                base.insert(k, v);
-            }
-        }
-    }
-}
-
-fn parse_table(text: &str, origin: &str) -> Result<toml::Table, ConfigError> {
-    text.parse::<toml::Table>()
-        .map_err(|e| ConfigError::Syntax {
-            path: origin.to_string(),
-            message: e.to_string(),
-        })
-}
-
-/// A value given as text (env var, CLI): TOML if it parses as a value, else a string; a
-/// comma-separated list where the default is an array.
-fn value_from_text(text: &str, default: Option<&toml::Value>) -> toml::Value {
-    if let Ok(t) = format!("v = {text}").parse::<toml::Table>() {
-        if let Some(v) = t.get("v") {
-            return v.clone();
-        }
-    }
-    if matches!(default, Some(toml::Value::Array(_))) {
-        let items = text
-            .split(',')
-            .map(|s| toml::Value::String(s.trim().to_string()))
-            .collect();
-        return toml::Value::Array(items);
-    }
-    toml::Value::String(text.to_string())
-}
 
 impl Config {
     /// The embedded default alone.
@@ -437,103 +374,6 @@ impl Config {
     }
 }
 
-fn set(table: &mut toml::Table, section: &str, key: &str, text: &str) {
-    let sec = table
-        .entry(section.to_string())
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    if let toml::Value::Table(sec) = sec {
-        let v = value_from_text(text, sec.get(key));
-        sec.insert(key.to_string(), v);
-    }
-}
-
+mod layers;
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn env(pairs: &[(&str, &str)]) -> impl Iterator<Item = (String, String)> {
-        pairs
-            .iter()
-            .map(|(k, v)| (k.to_string(), v.to_string()))
-            .collect::<Vec<_>>()
-            .into_iter()
-    }
-
-    #[test]
-    fn embedded_default_is_valid() {
-        let c = Config::default_config().expect("default");
-        assert_eq!(c.output.rate_hz, 1);
-        assert_eq!(c.camera.source, CameraSource::None);
-        assert!(c.gateway().emit.sentences.gga);
-    }
-
-    #[test]
-    fn layers_apply_in_order() {
-        let dir = std::env::temp_dir().join(format!("navgate-cfg-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("dir");
-        let file = dir.join("a.toml");
-        std::fs::write(&file, "[output]\nrate_hz = 5\ntalker = \"GN\"\n").expect("write");
-        let c = Config::load(
-            Some(&file),
-            env(&[
-                ("NAVGATE_OUTPUT_RATE_HZ", "10"),
-                ("NAVGATE_OUTPUT_SENTENCES", "GGA,RMC"),
-                ("PATH", "/bin"),
-            ]),
-            &[("gps.path", "/dev/pts/7".to_string())],
-        )
-        .expect("load");
-        assert_eq!(c.output.rate_hz, 10);
-        assert_eq!(c.output.talker, Talker::GN);
-        assert_eq!(
-            c.output.sentences,
-            vec![SentenceName::GGA, SentenceName::RMC]
-        );
-        assert_eq!(c.gps.path, PathBuf::from("/dev/pts/7"));
-    }
-
-    #[test]
-    fn errors_name_key_value_and_allowed() {
-        let e =
-            Config::load(None, env(&[("NAVGATE_OUTPUT_RATE_HZ", "3")]), &[]).expect_err("bad rate");
-        assert_eq!(e.to_string(), "`output.rate_hz` = 3: allowed: 1, 2, 5, 10");
-        let e =
-            Config::load(None, env(&[("NAVGATE_OUTPUT_RAT_HZ", "3")]), &[]).expect_err("unknown");
-        let m = e.to_string();
-        assert!(
-            m.contains("output") && m.contains("rat_hz") && m.contains("rate_hz"),
-            "{m}"
-        );
-        let e =
-            Config::load(None, env(&[("NAVGATE_OUTPUT_TALKER", "GX")]), &[]).expect_err("talker");
-        let m = e.to_string();
-        assert!(
-            m.contains("output.talker") && m.contains("GX") && m.contains("GP"),
-            "{m}"
-        );
-        let e = Config::load(None, env(&[("NAVGATE_CAMERA_SOURCE", "webcam")]), &[])
-            .expect_err("camera");
-        assert!(
-            e.to_string().contains("camera.source") && e.to_string().contains("none"),
-            "{e}"
-        );
-        let e = Config::load(None, env(&[("NAVGATE_GPS_BAUD", "1200")]), &[]).expect_err("baud");
-        assert_eq!(
-            e.to_string(),
-            "`gps.baud` = 1200: allowed: 4800, 9600, 19200, 38400, 57600, 115200"
-        );
-        let e = Config::load(None, env(&[("NAVGATE_FOO_BAR", "1")]), &[]).expect_err("section");
-        assert!(e.to_string().contains("NAVGATE_FOO_BAR"), "{e}");
-    }
-
-    #[test]
-    fn syntax_error_names_the_file_and_line() {
-        let dir = std::env::temp_dir().join(format!("navgate-cfg-syntax-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("dir");
-        let file = dir.join("bad.toml");
-        std::fs::write(&file, "[output]\nrate_hz = = 5\n").expect("write");
-        let e = Config::load(Some(&file), std::iter::empty(), &[]).expect_err("syntax");
-        let m = e.to_string();
-        assert!(m.contains("bad.toml") && m.contains("line 2"), "{m}");
-    }
-}
+mod tests;

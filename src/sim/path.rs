@@ -74,10 +74,15 @@ struct Corner {
     stop_before_entry_m: f64,
 }
 
+/// A corner's radius is at most this fraction of its shorter leg (the arc's ends stay on their
+/// legs, clear of the next corner).
+pub const MAX_RADIUS_LEG_FRACTION: f64 = 0.45;
+
 impl Path {
     /// Through `nodes` (a closed loop when `closed`), `lane_offset(width)` right of each street's
     /// centre line, the corner at `nodes[k]` rounded with radius `turn_radius_m(k)` (reduced to
-    /// 0.45 of the shorter leg; the scenario check rejects radii that need it beyond 30 m).
+    /// [`MAX_RADIUS_LEG_FRACTION`] of the shorter leg; the scenario check rejects radii that need
+    /// it beyond 30 m).
     pub fn new(
         grid: &Grid,
         nodes: &[Node],
@@ -118,7 +123,7 @@ impl Path {
             }
             let c = add(add(pts[k], right(din), offs[kin]), right(dout), offs[kout]);
             let along_shift = (c[0] - pts[k][0]) * din[0] + (c[1] - pts[k][1]) * din[1];
-            let r = turn_radius_m(k).min(0.45 * leg_len[kin].min(leg_len[kout]));
+            let r = turn_radius_m(k).min(MAX_RADIUS_LEG_FRACTION * leg_len[kin].min(leg_len[kout]));
             let entry = add(c, din, -r);
             let exit = add(c, dout, r);
             let left = [-din[1], din[0]];

@@ -76,7 +76,6 @@ pub fn queue(estimator: &mut Estimator, log: &ReceiverLog) -> GpsInput {
             Err(e) => {
                 let reason = match e {
                     EstimatorError::Fusion(GpsError::NotMeasured(_)) => "not measured".to_string(),
-                    EstimatorError::Fusion(e) => e.to_string(),
                     e => e.to_string(),
                 };
                 *input.unusable.entry(reason).or_default() += 1;

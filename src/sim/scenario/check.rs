@@ -31,6 +31,19 @@ fn within(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), Check> {
     }
 }
 
+/// `k` indexes one of `n` route waypoints.
+fn waypoint_index(key: &str, k: usize, n: usize) -> Result<(), Check> {
+    if k < n {
+        Ok(())
+    } else {
+        fail(
+            key,
+            k,
+            format!("an index into route.waypoints, 0 to {}", n - 1),
+        )
+    }
+}
+
 fn range_within(key: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<(), Check> {
     let ok = r.iter().all(|v| v.is_finite() && *v >= lo && *v <= hi) && r[0] <= r[1];
     if ok {
@@ -314,16 +327,7 @@ impl Scenario {
         }
         for (k, c) in r.curve.iter().enumerate() {
             let key = format!("route.curve[{k}]");
-            if c.waypoint >= r.waypoints.len() {
-                return fail(
-                    format!("{key}.waypoint"),
-                    c.waypoint,
-                    format!(
-                        "an index into route.waypoints, 0 to {}",
-                        r.waypoints.len() - 1
-                    ),
-                );
-            }
+            waypoint_index(&format!("{key}.waypoint"), c.waypoint, r.waypoints.len())?;
             if r.curve[..k].iter().any(|o| o.waypoint == c.waypoint) {
                 return fail(
                     format!("{key}.waypoint"),
@@ -334,16 +338,11 @@ impl Scenario {
             within(&format!("{key}.radius_m"), c.radius_m, 3.0, 300.0)?;
         }
         for (k, s) in r.stop.iter().enumerate() {
-            if s.waypoint >= r.waypoints.len() {
-                return fail(
-                    format!("route.stop[{k}].waypoint"),
-                    s.waypoint,
-                    format!(
-                        "an index into route.waypoints, 0 to {}",
-                        r.waypoints.len() - 1
-                    ),
-                );
-            }
+            waypoint_index(
+                &format!("route.stop[{k}].waypoint"),
+                s.waypoint,
+                r.waypoints.len(),
+            )?;
             within(
                 &format!("route.stop[{k}].duration_s"),
                 s.duration_s,

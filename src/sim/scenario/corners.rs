@@ -12,10 +12,11 @@
 use super::check::{fail, Check};
 use super::Scenario;
 use crate::sim::grid::{Grid, SegmentId, Zone};
+use crate::sim::path::MAX_RADIUS_LEG_FRACTION;
 
 /// Half the width of a car: how close its centre line may get to a wall or building line.
 pub const CAR_HALF_WIDTH_M: f64 = 1.0;
-/// Up to this radius a corner is silently reduced to 0.45 of its shorter leg (the historic
+/// Up to this radius a corner is silently reduced to [`MAX_RADIUS_LEG_FRACTION`] of its shorter leg (the historic
 /// behaviour); beyond it the radius must fit.
 const REDUCIBLE_RADIUS_M: f64 = 30.0;
 
@@ -25,6 +26,8 @@ struct Corner {
     c: [f64; 2],
     din: [f64; 2],
     dout: [f64; 2],
+    /// Signs of the inside of the turn, per axis.
+    inside: [f64; 2],
     /// Inside corner of the intersection square (kerb corner on the inside of the turn).
     q: [f64; 2],
     /// Allowed incursion beyond `q` (negative: must stay short of it).
@@ -38,10 +41,7 @@ impl Corner {
     /// Whether the arc of radius `r` stays out of the block on the inside of the turn.
     fn fits(&self, r: f64) -> bool {
         let cross = self.din[0] * self.dout[1] - self.din[1] * self.dout[0];
-        let inside = [
-            (self.dout[0] - self.din[0]).signum(),
-            (self.dout[1] - self.din[1]).signum(),
-        ];
+        let inside = self.inside;
         let entry = [self.c[0] - self.din[0] * r, self.c[1] - self.din[1] * r];
         let left = [-self.din[1], self.din[0]];
         let sign = cross.signum();
@@ -56,6 +56,11 @@ impl Corner {
             ];
             !(beyond[0] > self.margin_m && beyond[1] > self.margin_m)
         })
+    }
+
+    /// The most a radius may be on its legs.
+    fn leg_cap_m(&self) -> f64 {
+        MAX_RADIUS_LEG_FRACTION * self.shorter_leg_m
     }
 
     /// The largest radius that fits (bisection; 0 if none).
@@ -118,6 +123,7 @@ fn corner_at(sc: &Scenario, grid: &Grid, tunnels: &[Zone], k: usize) -> Option<C
         c,
         din,
         dout,
+        inside,
         q,
         covered,
         margin_m: if covered { 0.0 } else { grid.sidewalk_m } - CAR_HALF_WIDTH_M,
@@ -127,15 +133,19 @@ fn corner_at(sc: &Scenario, grid: &Grid, tunnels: &[Zone], k: usize) -> Option<C
     })
 }
 
+/// The scenario's tunnels on its grid.
+fn tunnel_zones(sc: &Scenario, grid: &Grid) -> Vec<Zone> {
+    sc.tunnel
+        .iter()
+        .map(|t| Zone::new(grid, &t.spans))
+        .collect()
+}
+
 /// Checks every corner of the route (the grid and the path must already be valid).
 pub(super) fn check_corners(sc: &Scenario) -> Result<(), Check> {
     let r = &sc.route;
     let grid = Grid::new(&sc.city);
-    let tunnels: Vec<Zone> = sc
-        .tunnel
-        .iter()
-        .map(|t| Zone::new(&grid, &t.spans))
-        .collect();
+    let tunnels = tunnel_zones(sc, &grid);
     for k in 0..r.waypoints.len() {
         let Some(corner) = corner_at(sc, &grid, &tunnels, k) else {
             continue;
@@ -146,13 +156,13 @@ pub(super) fn check_corners(sc: &Scenario) -> Result<(), Check> {
             || "route.turn_radius_m".to_string(),
             |c| format!("route.curve[{c}].radius_m"),
         );
-        let leg_cap = 0.45 * corner.shorter_leg_m;
+        let leg_cap = corner.leg_cap_m();
         if radius > REDUCIBLE_RADIUS_M && radius > leg_cap {
             return fail(
                 key,
                 radius,
                 format!(
-                    "at most {leg_cap:.1} m at waypoint {k} {here:?} (0.45 of its shorter leg)"
+                    "at most {leg_cap:.1} m at waypoint {k} {here:?} ({MAX_RADIUS_LEG_FRACTION} of its shorter leg)"
                 ),
             );
         }
@@ -178,13 +188,10 @@ pub(super) fn check_corners(sc: &Scenario) -> Result<(), Check> {
 }
 
 /// The largest radius the corner at `route.waypoints[k]` of `sc` takes (fitting the street
-/// surface and 0.45 of the shorter leg); `None` where the route goes straight on.
+/// surface and [`MAX_RADIUS_LEG_FRACTION`] of the shorter leg); `None` where the route goes
+/// straight on.
 pub fn largest_corner_radius_m(sc: &Scenario, k: usize) -> Option<f64> {
     let grid = Grid::new(&sc.city);
-    let tunnels: Vec<Zone> = sc
-        .tunnel
-        .iter()
-        .map(|t| Zone::new(&grid, &t.spans))
-        .collect();
-    corner_at(sc, &grid, &tunnels, k).map(|c| c.largest_fit().min(0.45 * c.shorter_leg_m))
+    let tunnels = tunnel_zones(sc, &grid);
+    corner_at(sc, &grid, &tunnels, k).map(|c| c.largest_fit().min(c.leg_cap_m()))
 }

@@ -228,16 +228,19 @@ impl Estimator {
     /// The graph's answer to a job, or a step of its own: its correction is applied at the next
     /// frame (the latest one wins). The SIFT outcome is handed back for the caller to keep.
     pub fn on_graph_news(&mut self, news: GraphNews) -> Option<SiftOutcome> {
-        if let Some(c) = news.correction() {
-            self.correction = Some(c.to_vec());
-        }
         match news {
             GraphNews::Sift(o) => {
                 self.stats.sift_fingerprints += 1;
-                self.stats.loops_closed += u64::from(o.corrected.is_some());
+                if let Some(c) = &o.corrected {
+                    self.stats.loops_closed += 1;
+                    self.correction = Some(c.clone());
+                }
                 Some(o)
             }
-            GraphNews::Refined(_) => None,
+            GraphNews::Refined(nodes) => {
+                self.correction = Some(nodes);
+                None
+            }
         }
     }
 

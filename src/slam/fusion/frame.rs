@@ -23,9 +23,7 @@
 use super::gps::{GpsConfig, GpsMeasurement, HeadingRule};
 use super::window::TrackWindow;
 use crate::slam::graph::{wrap_angle, Pose2};
-use crate::slam::highlevel::frame::{
-    scaled, scaled_covariance, GraphRequest, HighLevel, HighLevelFrame,
-};
+use crate::slam::highlevel::frame::{scaled, scaled_covariance, HighLevel, HighLevelFrame};
 use crate::slam::highlevel::handover::{compound_planar, planar_pose};
 use crate::slam::lowlevel::estimate::LocalEstimate;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
@@ -33,8 +31,10 @@ use std::f64::consts::FRAC_PI_2;
 
 mod bias;
 mod refusal;
+mod step;
 use bias::Bias;
 use refusal::RefusedRun;
+pub use step::FusionStep;
 
 /// Counters of one run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -52,44 +52,6 @@ pub struct GpsFusionStats {
     pub resets: usize,
     /// Dataset time the vision frame was placed in the tangent plane.
     pub aligned_at_s: Option<f64>,
-}
-
-/// What one frame's fusion asks of the high level ([`GpsFusion::on_estimate`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[must_use = "the fusion's step changes nothing until applied"]
-pub struct FusionStep {
-    /// Added to the new node's odometry covariance, and to its edge in the graph.
-    pub odometry_floor: Option<Matrix3<f64>>,
-    /// Metres of world per metre of vision odometry, from now on.
-    pub odometry_scale: Option<f64>,
-    /// The new node's fused world pose and covariance.
-    pub anchor: Option<(Pose2, Matrix3<f64>)>,
-}
-
-impl FusionStep {
-    /// Applies the step to the frame's high level: the floor on the node's odometry request,
-    /// the new scale, the anchor (the node placed, later ones re-chained, the request for the
-    /// graph) and the vehicle re-placed through the anchored node,
-    /// `world_from_vehicle = world_from_node ∘ s·node_from_vehicle`.
-    pub fn apply(self, e: &LocalEstimate, front: &mut HighLevel, frame: &mut HighLevelFrame) {
-        if let Some(floor) = self.odometry_floor {
-            for r in &mut frame.requests {
-                if let GraphRequest::Node { node, odometry, .. } = r {
-                    if *node == frame.node {
-                        odometry.covariance += floor;
-                    }
-                }
-            }
-        }
-        if let Some(scale) = self.odometry_scale {
-            front.set_odometry_scale(scale);
-        }
-        if let Some((pose, cov)) = self.anchor {
-            frame.requests.push(front.anchor(frame.node, pose, cov));
-            let local = Pose2::from_vector(&planar_pose(&e.submap_from_vehicle));
-            frame.world_from_vehicle = pose.compose(&scaled(local, front.odometry_scale()));
-        }
-    }
 }
 
 /// Odometry σ of a node whose sub-map lost its track (metres, radians).

@@ -49,16 +49,6 @@ pub enum GraphNews {
     Refined(Vec<Pose2>),
 }
 
-impl GraphNews {
-    /// The corrected `world_from_node` the news carries, if any.
-    pub fn correction(&self) -> Option<&[Pose2]> {
-        match self {
-            GraphNews::Sift(o) => o.corrected.as_deref(),
-            GraphNews::Refined(nodes) => Some(nodes),
-        }
-    }
-}
-
 impl Topo {
     /// Does one job; a SIFT fingerprint answers with its outcome.
     pub fn run_job(&mut self, job: GraphJob) -> Option<GraphNews> {
