@@ -3,7 +3,8 @@
 
     tools/fusion-suite.py [--random N] [--first-seed S] [--minutes M]
                           [--scenarios city-loop,canyon,...] [--seconds S]
-                          [--jobs 2] [--work DIR] [--table FILE] [--check]
+                          [--jobs 2] [--work DIR] [--reuse] [--table FILE] [--check]
+                          [--navgate PATH]
 
 For each scenario (the shipped ones named with --scenarios, then N random ones drawn by
 `navgate sim --random SEED`), renders the dataset, runs `navgate replay --gps on` and
@@ -18,6 +19,10 @@ stdout line, one JSON object with every figure and the criteria:
 - fused mean over all frames <= vision only online;
 - outage exits <= 1 % of the outage's distance + 2 m in >= 90 % of all outages, none worse
   than 5 % + 5 m.
+
+With --reuse (and --work), what does not depend on the fusion is taken from an earlier run in
+the same folder when it is complete: the rendered dataset (when its command is the same), the
+`--gps off` replay and the baselines' scores. The `--gps on` replay and its score always run.
 
 With --check the exit status is 1 when a criterion fails. Needs a release build
 (`cargo build --release`); python 3.9+, standard library only.
@@ -46,7 +51,21 @@ def run_json(args, log):
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-def scenario(spec, work, minutes, seconds):
+def cached_json(log, reuse):
+    """The last stdout line of an earlier run's log as JSON, when reusing and it parses."""
+    if not reuse or not log.is_file():
+        return None
+    lines = log.read_text().strip().splitlines()
+    for line in reversed(lines):
+        if line.startswith("{"):
+            try:
+                return json.loads(line)
+            except json.JSONDecodeError:
+                return None
+    return None
+
+
+def scenario(spec, work, minutes, seconds, reuse=False):
     """Renders, replays and scores one scenario; its figures."""
     kind, value = spec
     name = value if kind == "shipped" else f"random-{value}"
@@ -60,15 +79,24 @@ def scenario(spec, work, minutes, seconds):
             sim += ["--seconds", seconds]
     else:
         sim = ["sim", "--random", value, "--minutes", minutes, "--out", ds]
-    rendered = run_json(sim, d / "sim.log")
+    command = " ".join(map(str, sim))
+    stamp = d / "sim.command"
+    same = reuse and stamp.is_file() and stamp.read_text() == command
+    rendered = cached_json(d / "sim.log", same)
+    if rendered is None:
+        rendered = run_json(sim, d / "sim.log")
+        stamp.write_text(command)
+        same = False
+    def once(args, log):
+        return cached_json(d / log, same) or run_json(args, d / log)
     on = run_json(["replay", ds, "--gps", "on", "--out", d / "on"], d / "replay-on.log")
-    run_json(["replay", ds, "--gps", "off", "--out", d / "off"], d / "replay-off.log")
+    once(["replay", ds, "--gps", "off", "--out", d / "off"], "replay-off.log")
     score = lambda args, log: run_json(["eval", ds, *args], d / log)
     fused = score(["--run", d / "on"], "eval-on.log")
-    online = score(["--run", d / "off"], "eval-off.log")
-    corrected = score(["--run", d / "off" / "corrected"], "eval-corrected.log")
-    raw = score(["--baseline", "raw-gps", "--report", d / "raw"], "eval-raw.log")
-    dr = score(["--baseline", "dead-reckoning", "--report", d / "dr"], "eval-dr.log")
+    online = once(["eval", ds, "--run", d / "off"], "eval-off.log")
+    corrected = once(["eval", ds, "--run", d / "off" / "corrected"], "eval-corrected.log")
+    raw = once(["eval", ds, "--baseline", "raw-gps", "--report", d / "raw"], "eval-raw.log")
+    dr = once(["eval", ds, "--baseline", "dead-reckoning", "--report", d / "dr"], "eval-dr.log")
     fusion = ((on.get("gps") or {}).get("fusion")) or {}
     return {
         "scenario": name,
@@ -151,9 +179,15 @@ def main():
     ap.add_argument("--seconds", type=float, default=None, help="cut the shipped ones to this")
     ap.add_argument("--jobs", type=int, default=1, help="scenarios at once")
     ap.add_argument("--work", type=pathlib.Path, default=None, help="keep the runs here")
+    ap.add_argument("--reuse", action="store_true", help="keep what the fusion does not change (with --work)")
     ap.add_argument("--table", type=pathlib.Path, default=None, help="write the table here")
     ap.add_argument("--check", action="store_true", help="exit 1 when a criterion fails")
+    ap.add_argument("--navgate", type=pathlib.Path, default=None,
+                    help="the binary to judge (default: this tree's release build)")
     a = ap.parse_args()
+    global NAVGATE
+    if a.navgate:
+        NAVGATE = a.navgate.resolve()
     if not NAVGATE.is_file():
         sys.exit(f"{NAVGATE} missing: run cargo build --release")
     specs = [("shipped", s) for s in a.scenarios.split(",") if s]
@@ -166,10 +200,12 @@ def main():
         work = pathlib.Path(tmp.name)
     else:
         work = a.work
+    if a.reuse and a.work is None:
+        sys.exit("--reuse needs --work DIR")
     started = time.monotonic()
     done, errors = {}, []
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
-        futures = {pool.submit(scenario, s, work, a.minutes, a.seconds): k for k, s in enumerate(specs)}
+        futures = {pool.submit(scenario, s, work, a.minutes, a.seconds, a.reuse): k for k, s in enumerate(specs)}
         for f in concurrent.futures.as_completed(futures):
             k = futures[f]
             try:

@@ -1,4 +1,4 @@
-use super::zones::turn;
+use super::zones::{clear_of, turn};
 use super::*;
 use proptest::prelude::*;
 
@@ -28,6 +28,22 @@ fn two_hundred_seeds_validate_round_trip_and_vary() {
         for t in &sc.tunnel {
             let l = tunnel_length_m(&sc, t);
             assert!((100.0..=1000.0).contains(&l), "seed {seed}: tunnel {l} m");
+        }
+        // GPS-less zones keep open sky between them (zones.rs).
+        let zones: Vec<Vec<_>> = sc
+            .tunnel
+            .iter()
+            .map(|t| &t.spans)
+            .chain(sc.outage.iter().map(|o| &o.spans))
+            .map(|spans| spans.iter().flat_map(|s| Grid::span_segments(*s)).collect())
+            .collect();
+        for (a, za) in zones.iter().enumerate() {
+            for zb in &zones[a + 1..] {
+                assert!(
+                    clear_of(&sc, za, zb),
+                    "seed {seed}: zones closer than CLEAR_M"
+                );
+            }
         }
         let d = &sc.scenario.description;
         left += usize::from(d.contains("left turn") || d.contains("left curve"));

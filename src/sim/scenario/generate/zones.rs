@@ -1,6 +1,10 @@
 //! The generator's zones on the route: tunnels (100-1000 m; straight, or holding a left or a
 //! right turn, sometimes rounded as a curve), canyon streets, GPS outage streets and the start
 //! inside one of them; the corner radii that fit the streets; the one-line description.
+//!
+//! GPS-less zones (tunnels, outage streets) are kept [`CLEAR_M`] of open sky apart along the
+//! route: two zones closer than that are one long outage with no fix to place the vision
+//! between them, which is neither what a road looks like nor a test of the fusion's exits.
 
 use super::{draw, int, leg_geometry, pair};
 use crate::rng::SplitMix64;
@@ -11,6 +15,10 @@ use crate::sim::scenario::{
 
 /// Tunnel lengths drawn, metres (centre line, node centre to node centre).
 const TUNNEL_M: [f64; 2] = [100.0, 1000.0];
+
+/// Open sky along the route between two GPS-less zones, metres (at 50 km/h about 11 s, the
+/// receiver's reacquisition included: a few fixes between them).
+pub(super) const CLEAR_M: f64 = 150.0;
 
 /// A corner: its waypoint and the turn (+1 left, −1 right).
 type Turn = (usize, i32);
@@ -35,6 +43,34 @@ fn legs(sc: &Scenario) -> Vec<Vec<SegmentId>> {
     (0..w.len())
         .map(|k| Grid::span_segments([w[k], w[(k + 1) % w.len()]]))
         .collect()
+}
+
+/// Whether `segs` keep [`CLEAR_M`] of route from every segment of `gpsless` (on the lap, a
+/// circle: the gap between segments `a` and `b` is the shorter of the route from `a`'s end to
+/// `b`'s start and from `b`'s end to `a`'s start).
+pub(super) fn clear_of(sc: &Scenario, segs: &[SegmentId], gpsless: &[SegmentId]) -> bool {
+    let grid = Grid::new(&sc.city);
+    let flat: Vec<SegmentId> = legs(sc).concat();
+    let mut at = Vec::with_capacity(flat.len());
+    let mut s = 0.0;
+    for seg in &flat {
+        let l = seg_len(&grid, *seg);
+        at.push((*seg, s, s + l));
+        s += l;
+    }
+    let lap = s;
+    let spans = |x: &SegmentId| {
+        at.iter()
+            .filter(move |a| a.0 == *x)
+            .map(|a| (a.1, a.2))
+            .collect::<Vec<_>>()
+    };
+    segs.iter().flat_map(spans).all(|(a0, a1)| {
+        gpsless.iter().flat_map(spans).all(|(b0, b1)| {
+            let gap = (b0 - a1).rem_euclid(lap).min((a0 - b1).rem_euclid(lap));
+            gap >= CLEAR_M - 1e-6
+        })
+    })
 }
 
 /// The turn at waypoint `k`: +1 left, −1 right, 0 straight on.
@@ -76,6 +112,7 @@ fn try_tunnel(
     rng: &mut SplitMix64,
     sc: &mut Scenario,
     used: &mut Vec<SegmentId>,
+    gpsless: &mut Vec<SegmentId>,
     kind: u32,
 ) -> Option<(Vec<SegmentId>, Option<Turn>)> {
     let legs = legs(sc);
@@ -126,10 +163,12 @@ fn try_tunnel(
     if !segs.iter().all(free)
         || len(&segs) > TUNNEL_M[1] - 30.0
         || corners_inside > usize::from(corner.is_some())
+        || !clear_of(sc, &segs, gpsless)
     {
         return None;
     }
     used.extend(&segs);
+    gpsless.extend(&segs);
     Some((segs, corner))
 }
 
@@ -137,6 +176,7 @@ fn try_tunnel(
 pub(super) fn draw_zones(rng: &mut SplitMix64, sc: &mut Scenario) -> Drawn {
     let mut drawn = Drawn::default();
     let mut used: Vec<SegmentId> = Vec::new();
+    let mut gpsless: Vec<SegmentId> = Vec::new();
     // The start first: the segments round the middle of leg 0.
     if rng.chance(0.25) {
         let grid = Grid::new(&sc.city);
@@ -161,11 +201,12 @@ pub(super) fn draw_zones(rng: &mut SplitMix64, sc: &mut Scenario) -> Drawn {
             });
             drawn.start = Some("an outage");
         }
+        gpsless.extend(&mid);
         used.extend(mid);
     }
     for _ in sc.tunnel.len()..int(rng, 0, 3) as usize {
         let kind = int(rng, 0, 2);
-        if let Some((segs, corner)) = try_tunnel(rng, sc, &mut used, kind) {
+        if let Some((segs, corner)) = try_tunnel(rng, sc, &mut used, &mut gpsless, kind) {
             sc.tunnel.push(tunnel(rng, &segs));
             drawn.tunnel_corner.push(corner);
         }
@@ -184,14 +225,20 @@ pub(super) fn draw_zones(rng: &mut SplitMix64, sc: &mut Scenario) -> Drawn {
                 spans: vec![span],
                 height_m: pair(rng, [24.0, 30.0], [32.0, 40.0], 1),
             });
-            if rng.chance(0.4) {
+            let seg = Grid::span_segments(span)[0];
+            if rng.chance(0.4) && clear_of(sc, &[seg], &gpsless) {
                 sc.outage.push(OutageSection { spans: vec![span] });
+                gpsless.push(seg);
             }
         }
     }
     for _ in 0..int(rng, 0, 1) {
         if let Some(span) = pick(rng, &mut used) {
-            sc.outage.push(OutageSection { spans: vec![span] });
+            let seg = Grid::span_segments(span)[0];
+            if clear_of(sc, &[seg], &gpsless) {
+                sc.outage.push(OutageSection { spans: vec![span] });
+                gpsless.push(seg);
+            }
         }
     }
     drawn
