@@ -107,6 +107,16 @@ impl LiveSlam {
             self.estimator.on_graph_news(news);
         }
         let r = self.estimator.step(left, right, self.t_s(t));
+        if let Some(reset) = r.reset {
+            tracing::warn!(
+                t_s = reset.t_s,
+                cause = reset.cause.as_str(),
+                innovation_m = reset.innovation_m,
+                refused = reset.refused,
+                refused_s = reset.refused_s,
+                "fusion reset"
+            );
+        }
         self.worker.send(r.jobs);
         let p = r.placement?;
         let e = &r.local;

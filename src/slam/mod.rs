@@ -27,6 +27,7 @@ pub mod lowlevel;
 pub use estimator::{
     Estimator, EstimatorConfig, EstimatorError, EstimatorStats, FrameResult, Placement,
 };
+pub use fusion::frame::{FusionReset, ResetCause};
 pub use lowlevel::config::{
     ConfigError, HandoverCoupling, LowLevelConfig, MeasurementModel, PatchPlane, PatchWarp,
     StereoMatch,

@@ -105,6 +105,17 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         if let Some(ms) = r.fusion_ms {
             tally.fusion_ms.push(ms);
         }
+        if let Some(reset) = r.reset {
+            eprintln!(
+                "replay: fusion reset at {:.1} s: {} ({:.1} m from the vision, {} refused in {:.1} s)",
+                reset.t_s,
+                reset.cause.as_str(),
+                reset.innovation_m,
+                reset.refused,
+                reset.refused_s
+            );
+            tally.resets.push(reset);
+        }
         tally.frame(e);
         progress.frame(e.frame);
     };
@@ -128,6 +139,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
                     serde_json::json!({
                         "input": summary,
                         "fusion": g.stats,
+                        "resets": tally.resets,
                         "median_fix_ms": ms.get(ms.len() / 2),
                         "max_fix_ms": ms.last(),
                     })

@@ -104,6 +104,8 @@ pub struct Tally {
     pub node_times: Vec<f64>,
     pub timing: String,
     pub fusion_ms: Vec<f64>,
+    /// The fusion's resets, in order.
+    pub resets: Vec<crate::slam::FusionReset>,
     totals_ms: Vec<f64>,
     landmarks_sum: usize,
     measured_sum: usize,
@@ -121,6 +123,7 @@ impl Tally {
             node_times: vec![0.0],
             timing: format!("{TIMING_HEADER}\n"),
             fusion_ms: Vec::new(),
+            resets: Vec::new(),
             totals_ms: Vec::new(),
             landmarks_sum: 0,
             measured_sum: 0,

@@ -15,7 +15,7 @@
 //! fused into the new node (§5.7, [`super::fusion::frame`]); the high level's requests become the
 //! graph's jobs; a hand-over it asks for (a SIFT fingerprint due) goes back to the low level.
 
-use super::fusion::frame::{GpsFusion, GpsFusionStats};
+use super::fusion::frame::{FusionReset, GpsFusion, GpsFusionStats};
 use super::fusion::gps::{measurement, GpsConfig, GpsError};
 use super::graph::Pose2;
 use super::highlevel::fingerprint::FingerprintConfig;
@@ -116,6 +116,8 @@ pub struct FrameResult {
     pub jobs: Vec<GraphJob>,
     /// Wall time of the fusion, ms, on a frame that fused, refused or aligned a fix.
     pub fusion_ms: Option<f64>,
+    /// The fusion restarted the position from a refused fix on this frame, and why.
+    pub reset: Option<FusionReset>,
 }
 
 /// Counters of the estimator.
@@ -255,6 +257,7 @@ impl Estimator {
                 placement: None,
                 jobs: Vec::new(),
                 fusion_ms: None,
+                reset: None,
             };
         };
         if high.fusion.as_ref().is_some_and(|g| g.fix_due(t_s)) {
@@ -266,12 +269,13 @@ impl Estimator {
             self.stats.corrections += 1;
         }
         let mut frame = high.front.on_estimate(&local);
-        let mut fusion_ms = None;
+        let (mut fusion_ms, mut reset) = (None, None);
         if let Some(g) = high.fusion.as_mut() {
             let before = (g.stats.fused, g.stats.rejected, g.stats.aligning);
             let started = std::time::Instant::now();
-            g.on_estimate(&local, &high.front, &frame)
-                .apply(&local, &mut high.front, &mut frame);
+            let fusion_step = g.on_estimate(&local, &high.front, &frame);
+            reset = fusion_step.reset;
+            fusion_step.apply(&local, &mut high.front, &mut frame);
             let took_ms = started.elapsed().as_secs_f64() * 1e3;
             if (g.stats.fused, g.stats.rejected, g.stats.aligning) != before {
                 fusion_ms = Some(took_ms);
@@ -294,6 +298,7 @@ impl Estimator {
             placement,
             jobs,
             fusion_ms,
+            reset,
         }
     }
 

@@ -34,6 +34,7 @@ mod refusal;
 mod step;
 use bias::Bias;
 use refusal::RefusedRun;
+pub use refusal::{FusionReset, ResetCause};
 pub use step::FusionStep;
 
 /// Counters of one run.
@@ -280,21 +281,24 @@ impl GpsFusion {
         };
         let fused = match update {
             Some(f) => Some(f),
-            None if self.vision_is_wrong(e.t_s, &x_pred, &z, &cov_z, doppler_now) => {
-                // The vision estimate is what is wrong (module doc). Restart the position
-                // from the fix, keeping the heading and its uncertainty.
-                self.stats.resets += 1;
-                self.window.break_chain();
-                if self.bias.is_some() {
-                    bias_after = Some(Bias::at_fix(&cov_z, w, e.t_s));
+            None => match self.vision_is_wrong(e.t_s, &x_pred, &z, &cov_z, doppler_now) {
+                Some(reset) => {
+                    // The vision estimate is what is wrong (module doc). Restart the position
+                    // from the fix, keeping the heading and its uncertainty.
+                    self.stats.resets += 1;
+                    step.reset = Some(reset);
+                    self.window.break_chain();
+                    if self.bias.is_some() {
+                        bias_after = Some(Bias::at_fix(&cov_z, w, e.t_s));
+                    }
+                    let mut cov = self.node_cov;
+                    cov.fixed_view_mut::<2, 2>(0, 0).copy_from(&cov_z);
+                    cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
+                    cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
+                    Some((Vector3::new(z.x, z.y, x_pred.z), cov))
                 }
-                let mut cov = self.node_cov;
-                cov.fixed_view_mut::<2, 2>(0, 0).copy_from(&cov_z);
-                cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
-                cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
-                Some((Vector3::new(z.x, z.y, x_pred.z), cov))
-            }
-            None => None,
+                None => None,
+            },
         };
         let Some((mut x, mut cov)) = fused else {
             self.stats.rejected += 1;
@@ -338,8 +342,13 @@ impl GpsFusion {
                 }
                 let psi = v.y.atan2(v.x) - FRAC_PI_2;
                 let sigma = self.cfg.doppler_sigma_mps / speed;
-                heading_update(&mut x, &mut cov, psi, sigma * sigma);
-                true
+                heading_update(
+                    &mut x,
+                    &mut cov,
+                    psi,
+                    sigma * sigma,
+                    self.cfg.heading_gate_chi2,
+                )
             });
         let vector_rule = matches!(
             self.cfg.heading,
@@ -349,12 +358,19 @@ impl GpsFusion {
             if let Some(prev) = self.last_fused {
                 let d = x.xy() - prev;
                 if d.norm() >= self.cfg.heading_min_baseline_m {
-                    x.z = d.y.atan2(d.x) - FRAC_PI_2;
+                    let psi = d.y.atan2(d.x) - FRAC_PI_2;
                     // σψ² ≈ (σ²_now + σ²_prev) / d², across the baseline.
                     let var = (cov.fixed_view::<2, 2>(0, 0).trace() + 1e-6) / d.norm_squared();
-                    cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
-                    cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
-                    cov[(2, 2)] = var;
+                    if self.cfg.heading == HeadingRule::FusedVector {
+                        // The thesis: the vector replaces the heading.
+                        x.z = psi;
+                        cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
+                        cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
+                        cov[(2, 2)] = var;
+                    } else {
+                        // A measurement of the heading, weighed against the vision's.
+                        heading_update(&mut x, &mut cov, psi, var, self.cfg.heading_gate_chi2);
+                    }
                 }
             }
         }
@@ -450,16 +466,29 @@ impl GpsFusion {
 }
 
 /// Kalman update of the planar pose by a heading measurement `ψ_m` of variance `r`:
-/// `h = [0 0 1]`, `S = P₂₂ + r`, `K = P·hᵀ/S`, `x ← x + K·wrap(ψ_m − ψ)`, `P ← P − K·S·Kᵀ`.
-fn heading_update(x: &mut Vector3<f64>, p: &mut Matrix3<f64>, psi_m: f64, r: f64) {
+/// `h = [0 0 1]`, `S = P₂₂ + r`, `K = P·hᵀ/S`, `x ← x + K·ν`, `P ← P − K·S·Kᵀ`,
+/// `ν = wrap(ψ_m − ψ)`; refused (`false`) when `ν²/S > gate_chi2` (> 0): a course the vision
+/// contradicts (stale, or taken through a turn the vision saw) leaves the vision's heading.
+fn heading_update(
+    x: &mut Vector3<f64>,
+    p: &mut Matrix3<f64>,
+    psi_m: f64,
+    r: f64,
+    gate_chi2: f64,
+) -> bool {
     let s = p[(2, 2)] + r;
     if s.is_nan() || s <= 0.0 {
-        return;
+        return false;
+    }
+    let nu = wrap_angle(psi_m - x.z);
+    if gate_chi2 > 0.0 && nu * nu / s > gate_chi2 {
+        return false;
     }
     let k = p.column(2) / s;
-    *x += k * wrap_angle(psi_m - x.z);
+    *x += k * nu;
     *p -= k * s * k.transpose();
     *p = (*p + p.transpose()) * 0.5;
+    true
 }
 
 #[cfg(test)]

@@ -37,11 +37,19 @@ pub struct GpsConfig {
     /// multipath jump holds one offset for a few seconds, 2-8 s in the simulator's `canyon`);
     /// after this many seconds of refusals the reset comes whatever they look like.
     pub max_refused_s: f64,
+    /// With the receiver's velocity the Doppler evidence decides (`frame/refusal.rs`: a long
+    /// canyon street's chained multipath jumps are refused for as long as it says so); after
+    /// this many seconds of refusals the reset comes anyway.
+    pub max_refused_doppler_s: f64,
     /// 1σ of the receiver's velocity per axis, m/s, when its displacement since the last fused
     /// fix checks the vision's at a refused fix.
     pub doppler_sigma_mps: f64,
     /// Slowest speed whose course [`HeadingRule::Course`] takes, m/s.
     pub course_min_speed_mps: f64,
+    /// A heading measurement (the course, or the vector between fused positions under
+    /// `course` and `window`) is refused when `ν²/(P_ψψ + r)` exceeds this χ²(1) value
+    /// (6.63 = 99 %); 0 takes every one.
+    pub heading_gate_chi2: f64,
     /// The receiver's error as a first-order Gauss-Markov bias with this time constant,
     /// seconds, plus a white share `white_fraction` of the variance: what consecutive fixes
     /// do not have in common. Defaults from the GSDC 2021 Pixel 4 drive against its SPAN truth
@@ -113,8 +121,10 @@ impl Default for GpsConfig {
             heading_min_baseline_m: 5.0,
             max_refused_in_row: 3,
             max_refused_s: 10.0,
+            max_refused_doppler_s: 30.0,
             doppler_sigma_mps: 0.3,
             course_min_speed_mps: 3.0,
+            heading_gate_chi2: 6.63,
             bias_tau_s: 90.0,
             white_fraction: 0.12,
             bias_state: false,
@@ -166,6 +176,13 @@ impl GpsConfig {
         if !(self.uere_95_m.is_finite() && self.uere_95_m > 0.0) {
             return bad("uere_95_m", self.uere_95_m, "a positive number of metres");
         }
+        if !(self.heading_gate_chi2.is_finite() && self.heading_gate_chi2 >= 0.0) {
+            return bad(
+                "heading_gate_chi2",
+                self.heading_gate_chi2,
+                "0 (off) or a positive χ²(1) value",
+            );
+        }
         if !(self.gate_chi2.is_finite() && self.gate_chi2 >= 0.0) {
             return bad(
                 "gate_chi2",
@@ -190,6 +207,7 @@ impl GpsConfig {
         for (key, v) in [
             ("window_s", self.window_s),
             ("max_refused_s", self.max_refused_s),
+            ("max_refused_doppler_s", self.max_refused_doppler_s),
             ("doppler_sigma_mps", self.doppler_sigma_mps),
             ("course_min_speed_mps", self.course_min_speed_mps),
             ("bias_tau_s", self.bias_tau_s),

@@ -5,6 +5,47 @@
 use super::GpsFusion;
 use nalgebra::{Matrix2, Vector2, Vector3};
 
+/// Why a refused fix restarted the position (each reset is reported with its cause).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ResetCause {
+    /// The vision's displacement since the last fused fix disagrees with the receiver's
+    /// Doppler velocity: the vision is what moved wrong.
+    VisionAgainstDoppler,
+    /// The fix's displacement from the last fused fix agrees with the Doppler velocity: the
+    /// fix is right and the fused estimate took in an error before the gate saw it.
+    FixWithDoppler,
+    /// No velocity to judge by: more than `max_refused_in_row` fixes refused while their
+    /// disagreement with the vision changed (a multipath jump holds one offset).
+    DisagreementChanging,
+    /// Fixes refused for `max_refused_s` (without a velocity) or `max_refused_doppler_s`.
+    RefusedTooLong,
+}
+
+impl ResetCause {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::VisionAgainstDoppler => "vision-against-doppler",
+            Self::FixWithDoppler => "fix-with-doppler",
+            Self::DisagreementChanging => "disagreement-changing",
+            Self::RefusedTooLong => "refused-too-long",
+        }
+    }
+}
+
+/// One reset: when, why, how far the fix was from the vision and after how many refusals.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct FusionReset {
+    pub t_s: f64,
+    pub cause: ResetCause,
+    /// `‖z − x_pred‖`, metres.
+    pub innovation_m: f64,
+    /// Fixes refused in the run, this one included.
+    pub refused: usize,
+    /// Seconds since the run's first refused fix.
+    pub refused_s: f64,
+}
+
 /// Fixes refused in a row: the first one's time, innovation and covariance, and the count.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct RefusedRun {
@@ -54,11 +95,13 @@ impl GpsFusion {
     ///   difference of fixes that share a bias of time constant `τ` and have a white share `w`
     ///   (the fused estimate took in a vision error before the gate saw it).
     ///
-    /// A fix that jumped while the vision kept to the velocity is refused. Without a velocity:
-    /// more than `max_refused_in_row` refused and their disagreement changing,
-    /// `Δνᵀ(R₁ + R_k + (f·v·Δt)²I)⁻¹Δν > gate_chi2` from the run's first innovation (a multipath
-    /// jump holds one offset for its few seconds). Either way, refusals for `max_refused_s`
-    /// reset.
+    /// A fix that jumped while the vision kept to the velocity is refused: in a long canyon
+    /// street for as long as the evidence says so, since `Q` grows with the time since the
+    /// last fused fix and lets a right fix in; refusals for `max_refused_doppler_s` reset.
+    /// Without a velocity: more than `max_refused_in_row` refused and their disagreement
+    /// changing, `Δνᵀ(R₁ + R_k + (f·v·Δt)²I)⁻¹Δν > gate_chi2` from the run's first innovation
+    /// (a multipath jump holds one offset for its few seconds), or refusals for
+    /// `max_refused_s`. The reset, when one comes, says why.
     pub(super) fn vision_is_wrong(
         &mut self,
         t_s: f64,
@@ -66,7 +109,7 @@ impl GpsFusion {
         z: &Vector2<f64>,
         r: &Matrix2<f64>,
         doppler_now: Option<Vector2<f64>>,
-    ) -> bool {
+    ) -> Option<FusionReset> {
         let nu = z - x_pred.xy();
         let run = self.refused.get_or_insert(RefusedRun {
             t_s,
@@ -80,7 +123,7 @@ impl GpsFusion {
             c.try_inverse()
                 .map_or(f64::INFINITY, |c_inv| d.dot(&(c_inv * d)))
         };
-        let wrong = match (
+        let (cause, limit_s) = match (
             doppler_now,
             self.doppler_at_fused,
             self.last_fused,
@@ -99,18 +142,33 @@ impl GpsFusion {
                 let common = (1.0 - w) * (1.0 - (-dt_fused / self.cfg.bias_tau_s).exp());
                 let r_diff = (r + r_last) * (w + common);
                 let fix_ok = nis((z - z_last) - moved, r_diff + q) <= self.cfg.gate_chi2;
-                fix_ok || !vision_ok
+                let cause = if !vision_ok {
+                    Some(ResetCause::VisionAgainstDoppler)
+                } else {
+                    fix_ok.then_some(ResetCause::FixWithDoppler)
+                };
+                (cause, self.cfg.max_refused_doppler_s)
             }
             _ => {
                 let f = self.cfg.odometry_sigma_fraction * self.velocity_world.norm() * dt;
                 let c = run.cov + r + Matrix2::identity() * (f * f + 1e-6);
-                run.count > self.cfg.max_refused_in_row && nis(nu - run.nu, c) > self.cfg.gate_chi2
+                let changing = run.count > self.cfg.max_refused_in_row
+                    && nis(nu - run.nu, c) > self.cfg.gate_chi2;
+                (
+                    changing.then_some(ResetCause::DisagreementChanging),
+                    self.cfg.max_refused_s,
+                )
             }
         };
-        let reset = wrong || dt >= self.cfg.max_refused_s;
-        if reset {
-            self.refused = None;
-        }
-        reset
+        let cause = cause.or((dt >= limit_s).then_some(ResetCause::RefusedTooLong))?;
+        let reset = FusionReset {
+            t_s,
+            cause,
+            innovation_m: nu.norm(),
+            refused: run.count,
+            refused_s: dt,
+        };
+        self.refused = None;
+        Some(reset)
     }
 }

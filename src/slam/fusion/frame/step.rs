@@ -17,6 +17,9 @@ pub struct FusionStep {
     pub odometry_scale: Option<f64>,
     /// The new node's fused world pose and covariance.
     pub anchor: Option<(Pose2, Matrix3<f64>)>,
+    /// The position restarted from a refused fix, and why (nothing for the high level to do:
+    /// the anchor carries the new pose; the caller reports it).
+    pub reset: Option<super::FusionReset>,
 }
 
 impl FusionStep {

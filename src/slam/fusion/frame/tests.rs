@@ -25,6 +25,7 @@ struct Drive {
     frames: Vec<(f64, Pose2, Pose2)>,
     anchors: usize,
     fusion: GpsFusion,
+    resets: Vec<FusionReset>,
 }
 
 /// The drives' fixes are white (σ 3 m, independent), unlike a receiver's: the tests pin counts
@@ -48,6 +49,9 @@ struct Faults {
     vision_jump: Option<(f64, f64)>,
     /// The fixes carry the true velocity (RMC speed and course).
     doppler: bool,
+    /// From this time for this long, seconds, the course is off by this many radians (a
+    /// receiver holding a stale course).
+    course_offset: Option<(f64, f64, f64)>,
 }
 
 /// [`drive_in`] with one multipath fix at `jump_s`, no velocities.
@@ -57,6 +61,7 @@ fn drive(seconds: f64, jump_s: f64, cfg: GpsConfig) -> Drive {
         gps_jump_m: 60.0,
         vision_jump: None,
         doppler: false,
+        course_offset: None,
     };
     drive_in(seconds, faults, cfg)
 }
@@ -91,6 +96,12 @@ fn drive_in(seconds: f64, faults: Faults, cfg: GpsConfig) -> Drive {
                     0.0
                 };
                 let forward = ENU_FROM_WORLD.compose(&truth).rotation() * Vector2::new(0.0, 10.0);
+                let forward = match faults.course_offset {
+                    Some((c0, cd, off)) if t >= c0 - 1e-9 && t < c0 + cd => {
+                        crate::slam::graph::pose2::rotation(off) * forward
+                    }
+                    _ => forward,
+                };
                 let noise = Vector2::new(rng.normal(), rng.normal()) * sigma;
                 out.push((
                     t,
@@ -110,6 +121,7 @@ fn drive_in(seconds: f64, faults: Faults, cfg: GpsConfig) -> Drive {
     let (mut truth, mut local) = (Pose2::IDENTITY, Pose2::IDENTITY);
     let mut frames = Vec::new();
     let mut anchors = 0;
+    let mut resets = Vec::new();
     for k in 1..=steps {
         let t = k as f64 * dt;
         let step = truth_step(k);
@@ -136,9 +148,9 @@ fn drive_in(seconds: f64, faults: Faults, cfg: GpsConfig) -> Drive {
         });
         let e = LocalEstimate::at_pose(t + 1e-9, iso(&local), handover, Vec::new());
         let mut frame = front.on_estimate(&e);
-        fusion
-            .on_estimate(&e, &front, &frame)
-            .apply(&e, &mut front, &mut frame);
+        let fusion_step = fusion.on_estimate(&e, &front, &frame);
+        resets.extend(fusion_step.reset);
+        fusion_step.apply(&e, &mut front, &mut frame);
         anchors += frame
             .requests
             .iter()
@@ -150,6 +162,7 @@ fn drive_in(seconds: f64, faults: Faults, cfg: GpsConfig) -> Drive {
         frames,
         anchors,
         fusion,
+        resets,
     }
 }
 
@@ -253,6 +266,7 @@ fn a_held_multipath_offset_is_refused_while_the_vision_keeps_to_the_doppler_velo
         gps_jump_m: 25.0,
         vision_jump: None,
         doppler: true,
+        course_offset: None,
     };
     let d = drive_in(60.0, faults, white_fixes());
     let s = d.fusion.stats;
@@ -263,6 +277,7 @@ fn a_held_multipath_offset_is_refused_while_the_vision_keeps_to_the_doppler_velo
         60.0,
         Faults {
             doppler: false,
+            course_offset: None,
             ..faults
         },
         white_fixes(),
@@ -277,6 +292,7 @@ fn a_held_multipath_offset_is_refused_while_the_vision_keeps_to_the_doppler_velo
         60.0,
         Faults {
             doppler: false,
+            course_offset: None,
             ..faults
         },
         GpsConfig {
@@ -285,6 +301,14 @@ fn a_held_multipath_offset_is_refused_while_the_vision_keeps_to_the_doppler_velo
         },
     );
     assert!(count_only.fusion.stats.resets >= 1);
+    assert!(
+        count_only
+            .resets
+            .iter()
+            .all(|r| r.cause == ResetCause::RefusedTooLong && r.refused_s >= 3.5),
+        "{:?}",
+        count_only.resets
+    );
     let (held, restarted) = (error_at_m(&d, 45.5), error_at_m(&count_only, 45.5));
     assert!(
         restarted > 10.0 && restarted > 2.0 * held,
@@ -299,16 +323,23 @@ fn a_silent_vision_jump_resets_at_the_first_refused_fix_when_the_doppler_disagre
         gps_jump_m: 0.0,
         vision_jump: Some((40.45, 30.0)),
         doppler: true,
+        course_offset: None,
     };
     let d = drive_in(60.0, faults, white_fixes());
     let s = d.fusion.stats;
     assert_eq!((s.rejected, s.resets), (0, 1), "{s:?}");
+    // Logged with its cause: the vision moved 30 m sideways, the Doppler did not.
+    let r = d.resets[0];
+    assert_eq!(r.cause, ResetCause::VisionAgainstDoppler, "{r:?}");
+    assert!((r.t_s - 41.0).abs() < 0.2 && r.refused == 1, "{r:?}");
+    assert!(r.innovation_m > 20.0, "{r:?}");
     assert!(error_at_m(&d, 41.05) < 8.0, "{}", error_at_m(&d, 41.05));
     // Without velocities a constant offset looks like multipath until `max_refused_s`.
     let blind = drive_in(
         60.0,
         Faults {
             doppler: false,
+            course_offset: None,
             ..faults
         },
         white_fixes(),
@@ -324,6 +355,48 @@ fn a_silent_vision_jump_resets_at_the_first_refused_fix_when_the_doppler_disagre
         "{}",
         error_at_m(&blind, 55.05)
     );
+    assert_eq!(blind.resets.len(), blind.fusion.stats.resets);
+    assert!(blind.resets.iter().all(|r| matches!(
+        r.cause,
+        ResetCause::DisagreementChanging | ResetCause::RefusedTooLong
+    )));
+}
+
+#[test]
+fn a_stale_course_is_refused_and_the_vision_keeps_the_heading() {
+    // From 40 s the receiver reports the course of before the turn (0.1 rad/s for 15 s:
+    // 1.5 rad off) for 8 s.
+    let faults = Faults {
+        gps_jump_s: (f64::NAN, 0.0),
+        gps_jump_m: 0.0,
+        vision_jump: None,
+        doppler: true,
+        course_offset: Some((40.0, 8.0, -1.5)),
+    };
+    let heading_error_at = |d: &Drive, t_s: f64| {
+        let enu = d.fusion.enu_from_world().expect("aligned");
+        let (_, truth, est) = d.frames.iter().find(|f| f.0 >= t_s).expect("frame");
+        wrap_angle(enu.compose(est).theta - ENU_FROM_WORLD.compose(truth).theta).abs()
+    };
+    let cfg = GpsConfig {
+        heading: HeadingRule::Course,
+        ..base()
+    };
+    let gated = drive_in(50.0, faults, cfg);
+    let ungated = drive_in(
+        50.0,
+        faults,
+        GpsConfig {
+            heading_gate_chi2: 0.0,
+            ..cfg
+        },
+    );
+    let (g, u) = (
+        heading_error_at(&gated, 47.95),
+        heading_error_at(&ungated, 47.95),
+    );
+    assert!(g < 0.05, "gated heading off by {g} rad");
+    assert!(u > 1.0, "ungated heading off by {u} rad");
 }
 
 #[test]
@@ -350,6 +423,7 @@ fn the_course_heading_takes_the_doppler_course_through_the_turn() {
         gps_jump_m: 0.0,
         vision_jump: None,
         doppler: true,
+        course_offset: None,
     };
     let heading_error = |heading| {
         let d = drive_in(50.0, faults, GpsConfig { heading, ..base() });
