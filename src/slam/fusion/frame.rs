@@ -31,10 +31,12 @@ use std::f64::consts::FRAC_PI_2;
 
 mod bias;
 mod refusal;
+mod scale;
 mod step;
 use bias::Bias;
 use refusal::RefusedRun;
 pub use refusal::{FusionReset, ResetCause};
+use scale::DopplerScale;
 pub use step::FusionStep;
 
 /// Counters of one run.
@@ -76,6 +78,9 @@ pub struct GpsFusion {
     /// Covariance of the current node's world pose (zero until the alignment).
     node_cov: Matrix3<f64>,
     last_fused: Option<Vector2<f64>>,
+    /// The vision's displacement since the last fused node by its odometry, `Σ R(ψ_{k−1})·o_k`
+    /// (world frame): what the graph's corrections of the node poses do not move.
+    moved_since_fused: Vector2<f64>,
     last_fused_t_s: Option<f64>,
     previous_world: Option<(f64, Vector2<f64>)>,
     velocity_world: Vector2<f64>,
@@ -93,6 +98,10 @@ pub struct GpsFusion {
     lost_since_node: bool,
     /// The vision track against the fixes ([`HeadingRule::Window`], `scale_from_gps`).
     window: TrackWindow,
+    /// The vision's path against the receiver's speed (`scale_from_doppler`).
+    doppler_scale: DopplerScale,
+    /// Courses refused in a row by `heading_gate_chi2`.
+    course_refused: usize,
     pub stats: GpsFusionStats,
 }
 
@@ -108,6 +117,7 @@ impl GpsFusion {
             pairs: Vec::new(),
             node_cov: Matrix3::zeros(),
             last_fused: None,
+            moved_since_fused: Vector2::zeros(),
             last_fused_t_s: None,
             previous_world: None,
             velocity_world: Vector2::zeros(),
@@ -118,6 +128,8 @@ impl GpsFusion {
             bias: None,
             lost_since_node: false,
             window: TrackWindow::new(),
+            doppler_scale: DopplerScale::default(),
+            course_refused: 0,
             stats: GpsFusionStats::default(),
         }
     }
@@ -240,24 +252,60 @@ impl GpsFusion {
             &(scaled_covariance(&h.pose_covariance_planar, scale) + floor),
         );
         self.node_cov = predicted_cov;
+        self.moved_since_fused += crate::slam::graph::pose2::rotation(previous.z) * odometry.xy();
         if let Some(b) = &mut self.bias {
             b.through_step(&previous, &odometry);
         }
         if lost {
             self.window.break_chain();
         }
+        self.doppler_scale
+            .on_node(raw_odometry.translation().norm(), lost);
         let Some((t_fix, fix)) = self.take_due(e.t_s) else {
             self.window
                 .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
             return step;
         };
+        if self.cfg.scale_from_doppler {
+            let speed = fix.velocity_en_mps.map(|v| v.norm());
+            let c = &self.cfg;
+            let (tau, gap, min_m) = (c.scale_tau_s, c.fused_within_s, c.scale_min_m);
+            if let Some(s) = self.doppler_scale.on_fix(t_fix, speed, tau, gap, min_m) {
+                step.odometry_scale = Some(s.clamp(MIN_SCALE, MAX_SCALE));
+            }
+        }
         let x_pred = front.world_from_node()[node.index()].to_vector();
         let lag_s = e.t_s - t_fix;
         let Some(enu_from_world) = self.enu_from_world else {
             let at_fix = x_pred.xy() - self.velocity_world * lag_s;
             self.align(at_fix, fix, e.t_s);
-            self.window
-                .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
+            let Some(enu_from_world) = self.enu_from_world else {
+                self.window
+                    .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
+                return step;
+            };
+            // Aligned: the fit gives the frame's rotation, the fix the node's position. The
+            // fit's own position at the newest pair carries the vision's error over the span
+            // (its scale is far from known on the first tens of metres: 10 % short on a
+            // sparse road), which the fix's covariance does not cover.
+            let world_from_enu = enu_from_world.inverse();
+            let r = world_from_enu.rotation();
+            let z = r * fix.en_m + world_from_enu.translation() + self.velocity_world * lag_s;
+            let cov_z = r * fix.cov_m2 * r.transpose();
+            self.doppler_at_fused =
+                self.integrate_doppler(t_fix, fix.velocity_en_mps.map(|v| r * v), lag_s);
+            self.last_fix = Some((z, cov_z));
+            self.window.push(
+                e.t_s,
+                &raw_odometry,
+                Some((z, cov_z.trace() * 0.5)),
+                self.cfg.window_s,
+            );
+            let x = Pose2::new(z.x, z.y, wrap_angle(x_pred.z));
+            step.anchor = Some((x, self.node_cov));
+            self.last_fused = Some(z);
+            self.moved_since_fused = Vector2::zeros();
+            self.last_fused_t_s = Some(e.t_s);
             return step;
         };
         let world_from_enu = enu_from_world.inverse();
@@ -283,19 +331,10 @@ impl GpsFusion {
             Some(f) => Some(f),
             None => match self.vision_is_wrong(e.t_s, &x_pred, &z, &cov_z, doppler_now) {
                 Some(reset) => {
-                    // The vision estimate is what is wrong (module doc). Restart the position
-                    // from the fix, keeping the heading and its uncertainty.
-                    self.stats.resets += 1;
-                    step.reset = Some(reset);
-                    self.window.break_chain();
                     if self.bias.is_some() {
                         bias_after = Some(Bias::at_fix(&cov_z, w, e.t_s));
                     }
-                    let mut cov = self.node_cov;
-                    cov.fixed_view_mut::<2, 2>(0, 0).copy_from(&cov_z);
-                    cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
-                    cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
-                    Some((Vector3::new(z.x, z.y, x_pred.z), cov))
+                    Some(self.restart_from_fix(reset, &x_pred, &z, &cov_z, &mut step))
                 }
                 None => None,
             },
@@ -329,27 +368,33 @@ impl GpsFusion {
             }
             _ => false,
         };
-        if let Some(f) = fit.filter(|f| self.cfg.scale_from_gps && f.path_m >= self.cfg.scale_min_m)
-        {
+        let window_scale = self.cfg.scale_from_gps && !self.cfg.scale_from_doppler;
+        if let Some(f) = fit.filter(|f| window_scale && f.path_m >= self.cfg.scale_min_m) {
             step.odometry_scale = Some(f.scale.clamp(MIN_SCALE, MAX_SCALE));
         }
-        let course_heading = self.cfg.heading == HeadingRule::Course
-            && fix.velocity_en_mps.is_some_and(|v| {
-                let v = r * v;
-                let speed = v.norm();
-                if speed < self.cfg.course_min_speed_mps {
-                    return false;
-                }
-                let psi = v.y.atan2(v.x) - FRAC_PI_2;
-                let sigma = self.cfg.doppler_sigma_mps / speed;
-                heading_update(
-                    &mut x,
-                    &mut cov,
-                    psi,
-                    sigma * sigma,
-                    self.cfg.heading_gate_chi2,
-                )
-            });
+        let course = fix
+            .velocity_en_mps
+            .map(|v| r * v)
+            .filter(|_| self.cfg.heading == HeadingRule::Course)
+            .filter(|v| v.norm() >= self.cfg.course_min_speed_mps);
+        let mut course_heading = false;
+        if let Some(v) = course {
+            let psi = v.y.atan2(v.x) - FRAC_PI_2;
+            let sigma = self.cfg.doppler_sigma_mps / v.norm();
+            // One course the vision contradicts is refused; a second in a row says the
+            // vision's heading (whose σ is over-confident) is what is wrong.
+            let gate = if self.course_refused > 0 {
+                0.0
+            } else {
+                self.cfg.heading_gate_chi2
+            };
+            course_heading = heading_update(&mut x, &mut cov, psi, sigma * sigma, gate);
+            self.course_refused = if course_heading {
+                0
+            } else {
+                self.course_refused + 1
+            };
+        }
         let vector_rule = matches!(
             self.cfg.heading,
             HeadingRule::FusedVector | HeadingRule::Window | HeadingRule::Course
@@ -384,6 +429,7 @@ impl GpsFusion {
         step.anchor = Some((Pose2::from_vector(&x), cov));
         self.node_cov = cov;
         self.last_fused = Some(x.xy());
+        self.moved_since_fused = Vector2::zeros();
         self.last_fused_t_s = Some(e.t_s);
         self.stats.fused += 1;
         step
@@ -430,7 +476,8 @@ impl GpsFusion {
 
     /// Collects `(vision, fix)` pairs until the fixes span `align_min_m`, then fits
     /// `enu_from_world`: `θ = atan2(Σ w×g, Σ w·g)` over the centred pairs, `t = ḡ − R(θ)·w̄`.
-    /// The node's covariance starts as the fix's, with `σψ² = 2σ²/span²`.
+    /// The node's covariance starts as the fix's, with `σψ² = 2σ²/span²` (the caller places the
+    /// node at the fix).
     fn align(&mut self, world: Vector2<f64>, fix: GpsMeasurement, t_s: f64) {
         self.stats.aligning += 1;
         self.pairs.push((world, fix.en_m));

@@ -48,7 +48,9 @@ pub struct GpsConfig {
     pub course_min_speed_mps: f64,
     /// A heading measurement (the course, or the vector between fused positions under
     /// `course` and `window`) is refused when `ν²/(P_ψψ + r)` exceeds this χ²(1) value
-    /// (6.63 = 99 %); 0 takes every one.
+    /// (6.63 = 99 %); 0 takes every one. A second refusal in a row is taken: the vision's heading
+    /// σ is over-confident where its heading is wrong (`canyon`: 1.92 m mean with a plain
+    /// gate, 1.58 m with this rule, 1.52 m without a gate).
     pub heading_gate_chi2: f64,
     /// The receiver's error as a first-order Gauss-Markov bias with this time constant,
     /// seconds, plus a white share `white_fraction` of the variance: what consecutive fixes
@@ -86,6 +88,11 @@ pub struct GpsConfig {
     /// Scale the vision odometry by the window's fit once its fixes span `scale_min_m`.
     pub scale_from_gps: bool,
     pub scale_min_m: f64,
+    /// Scale the vision odometry by the receiver's Doppler path over its own
+    /// (`frame/scale.rs`), both forgotten with `scale_tau_s`, once the vision's covers
+    /// `scale_min_m`; takes the place of `scale_from_gps`.
+    pub scale_from_doppler: bool,
+    pub scale_tau_s: f64,
     /// A row counts as fused (NMEA `gps` kind) this long after the last fused fix, seconds;
     /// after that vision carries it alone (`estimated`).
     pub fused_within_s: f64,
@@ -138,6 +145,8 @@ impl Default for GpsConfig {
             window_min_m: 100.0,
             scale_from_gps: false,
             scale_min_m: 200.0,
+            scale_from_doppler: false,
+            scale_tau_s: 30.0,
         }
     }
 }
@@ -213,6 +222,7 @@ impl GpsConfig {
             ("bias_tau_s", self.bias_tau_s),
             ("window_min_m", self.window_min_m),
             ("scale_min_m", self.scale_min_m),
+            ("scale_tau_s", self.scale_tau_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(key, v, "a positive number");

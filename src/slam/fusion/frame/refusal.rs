@@ -2,8 +2,8 @@
 //! are wrong (multipath: keep refusing) or the vision is (restart the position from the fix),
 //! told apart by the receiver's Doppler velocity and by what consecutive fixes share.
 
-use super::GpsFusion;
-use nalgebra::{Matrix2, Vector2, Vector3};
+use super::{FusionStep, GpsFusion, LOST_SIGMA_M};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 /// Why a refused fix restarted the position (each reset is reported with its cause).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -88,7 +88,8 @@ impl GpsFusion {
     ///
     /// With the receiver's velocity since the last fused node (its displacement `m`; a
     /// multipath jump moves the position, not the Doppler velocity), the vision is wrong when
-    /// - its displacement disagrees with `m`: `Δᵀ(P + Q)⁻¹Δ > gate_chi2`, `P` the node's
+    /// - its displacement by the odometry since then (not the node poses, which the graph's
+    ///   corrections move) disagrees with `m`: `Δᵀ(P + Q)⁻¹Δ > gate_chi2`, `P` the node's
     ///   position covariance, `Q = (σ_v·Δt)²I`; or
     /// - the fix's displacement from the last fused fix agrees with `m`:
     ///   `Δᵀ((R + R_last)·(w + (1 − w)(1 − e^{−Δt/τ})) + Q)⁻¹Δ ≤ gate_chi2`, the covariance of a
@@ -129,13 +130,13 @@ impl GpsFusion {
             self.last_fused,
             self.last_fix,
         ) {
-            (Some(now), Some(then), Some(fused), Some((z_last, r_last))) => {
+            (Some(now), Some(then), Some(_), Some((z_last, r_last))) => {
                 let dt_fused = self.last_fused_t_s.map_or(0.0, |t| t_s - t);
                 let sv = self.cfg.doppler_sigma_mps * dt_fused;
                 let q = Matrix2::identity() * sv * sv;
                 let moved = now - then;
                 let p = self.node_cov.fixed_view::<2, 2>(0, 0).into_owned();
-                let vision_ok = nis((x_pred.xy() - fused) - moved, p + q) <= self.cfg.gate_chi2;
+                let vision_ok = nis(self.moved_since_fused - moved, p + q) <= self.cfg.gate_chi2;
                 // Consecutive fixes share their bias: their difference has only the white part
                 // and the bias's change, `2σ_b²(1 − e^{−Δt/τ})`.
                 let w = self.cfg.white_fraction;
@@ -170,5 +171,33 @@ impl GpsFusion {
         };
         self.refused = None;
         Some(reset)
+    }
+
+    /// The reset: the vision estimate is what is wrong, so the node restarts at the fix `z`
+    /// (covariance `r`), keeping the heading and its variance. The odometry into this node is
+    /// what failed: its graph edge gets the innovation as position σ (at least
+    /// [`LOST_SIGMA_M`]), or MLR would pull the node back along the chain to where the vision
+    /// put it (a correction that lands a few frames later and undoes the reset).
+    pub(super) fn restart_from_fix(
+        &mut self,
+        reset: FusionReset,
+        x_pred: &Vector3<f64>,
+        z: &Vector2<f64>,
+        r: &Matrix2<f64>,
+        step: &mut FusionStep,
+    ) -> (Vector3<f64>, Matrix3<f64>) {
+        self.stats.resets += 1;
+        step.reset = Some(reset);
+        self.window.break_chain();
+        if let Some(floor) = &mut step.odometry_floor {
+            let sigma = reset.innovation_m.max(LOST_SIGMA_M);
+            floor[(0, 0)] += sigma * sigma;
+            floor[(1, 1)] += sigma * sigma;
+        }
+        let mut cov = self.node_cov;
+        cov.fixed_view_mut::<2, 2>(0, 0).copy_from(r);
+        cov.fixed_view_mut::<1, 2>(2, 0).fill(0.0);
+        cov.fixed_view_mut::<2, 1>(0, 2).fill(0.0);
+        (Vector3::new(z.x, z.y, x_pred.z), cov)
     }
 }

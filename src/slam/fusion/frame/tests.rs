@@ -193,7 +193,8 @@ fn fixes_align_the_vision_frame_then_hold_a_biased_odometry_to_the_road() {
         "{s:?}"
     );
     assert!(s.rejected <= 1, "{s:?}");
-    assert_eq!(d.anchors, d.fusion.stats.fused);
+    // Every fused fix anchors its node, and so does the alignment's (placed at its fix).
+    assert_eq!(d.anchors, d.fusion.stats.fused + 1);
     // 600 m driven: the 3 % short odometry alone would be ~18 m off; fused, within a few σ.
     let err = final_error_m(&d);
     assert!(err < 6.0, "fused error {err} m");
@@ -363,15 +364,16 @@ fn a_silent_vision_jump_resets_at_the_first_refused_fix_when_the_doppler_disagre
 }
 
 #[test]
-fn a_stale_course_is_refused_and_the_vision_keeps_the_heading() {
-    // From 40 s the receiver reports the course of before the turn (0.1 rad/s for 15 s:
-    // 1.5 rad off) for 8 s.
-    let faults = Faults {
+fn one_wrong_course_is_refused_and_a_second_in_a_row_is_taken() {
+    // At 40 s the receiver reports a course 1.5 rad off (a stale or bad Doppler epoch);
+    // from 44 s for 4 s the vision's heading is what disagrees (the course is off from then
+    // on, as a wrong vision heading would look).
+    let faults = |secs| Faults {
         gps_jump_s: (f64::NAN, 0.0),
         gps_jump_m: 0.0,
         vision_jump: None,
         doppler: true,
-        course_offset: Some((40.0, 8.0, -1.5)),
+        course_offset: Some((40.0, secs, -1.5)),
     };
     let heading_error_at = |d: &Drive, t_s: f64| {
         let enu = d.fusion.enu_from_world().expect("aligned");
@@ -382,21 +384,25 @@ fn a_stale_course_is_refused_and_the_vision_keeps_the_heading() {
         heading: HeadingRule::Course,
         ..base()
     };
-    let gated = drive_in(50.0, faults, cfg);
-    let ungated = drive_in(
-        50.0,
-        faults,
-        GpsConfig {
-            heading_gate_chi2: 0.0,
-            ..cfg
-        },
-    );
+    let ungated = GpsConfig {
+        heading_gate_chi2: 0.0,
+        ..cfg
+    };
+    // One bad course: refused by the gate, taken without it.
     let (g, u) = (
-        heading_error_at(&gated, 47.95),
-        heading_error_at(&ungated, 47.95),
+        heading_error_at(&drive_in(50.0, faults(0.5), cfg), 40.55),
+        heading_error_at(&drive_in(50.0, faults(0.5), ungated), 40.55),
     );
     assert!(g < 0.05, "gated heading off by {g} rad");
-    assert!(u > 1.0, "ungated heading off by {u} rad");
+    assert!(u > 0.5, "ungated heading off by {u} rad");
+    // A course that keeps disagreeing is taken at the second fix.
+    let held = drive_in(50.0, faults(8.0), cfg);
+    assert!(heading_error_at(&held, 40.55) < 0.05);
+    let second = heading_error_at(&held, 41.55);
+    assert!(
+        second > 0.5,
+        "second course left the heading off by {second} rad"
+    );
 }
 
 #[test]
