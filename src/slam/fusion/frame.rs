@@ -29,6 +29,7 @@ use crate::slam::lowlevel::estimate::LocalEstimate;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
 use std::f64::consts::FRAC_PI_2;
 
+mod align;
 mod bias;
 mod refusal;
 mod scale;
@@ -278,34 +279,12 @@ impl GpsFusion {
         let lag_s = e.t_s - t_fix;
         let Some(enu_from_world) = self.enu_from_world else {
             let at_fix = x_pred.xy() - self.velocity_world * lag_s;
-            self.align(at_fix, fix, e.t_s);
-            let Some(enu_from_world) = self.enu_from_world else {
-                self.window
-                    .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
-                return step;
-            };
-            // Aligned: the fit gives the frame's rotation, the fix the node's position. The
-            // fit's own position at the newest pair carries the vision's error over the span
-            // (its scale is far from known on the first tens of metres: 10 % short on a
-            // sparse road), which the fix's covariance does not cover.
-            let world_from_enu = enu_from_world.inverse();
-            let r = world_from_enu.rotation();
-            let z = r * fix.en_m + world_from_enu.translation() + self.velocity_world * lag_s;
-            let cov_z = r * fix.cov_m2 * r.transpose();
-            self.doppler_at_fused =
-                self.integrate_doppler(t_fix, fix.velocity_en_mps.map(|v| r * v), lag_s);
-            self.last_fix = Some((z, cov_z));
-            self.window.push(
-                e.t_s,
-                &raw_odometry,
-                Some((z, cov_z.trace() * 0.5)),
-                self.cfg.window_s,
-            );
-            let x = Pose2::new(z.x, z.y, wrap_angle(x_pred.z));
-            step.anchor = Some((x, self.node_cov));
-            self.last_fused = Some(z);
-            self.moved_since_fused = Vector2::zeros();
-            self.last_fused_t_s = Some(e.t_s);
+            step.anchor = self.align(at_fix, &x_pred, (t_fix, fix), e.t_s);
+            let fix_world = step
+                .anchor
+                .and(self.last_fix.map(|f| (f.0, f.1.trace() * 0.5)));
+            self.window
+                .push(e.t_s, &raw_odometry, fix_world, self.cfg.window_s);
             return step;
         };
         let world_from_enu = enu_from_world.inverse();
@@ -472,43 +451,6 @@ impl GpsFusion {
         let i_kh = Matrix3::identity() - k * h;
         let cov = i_kh * p * i_kh.transpose() + k * r * k.transpose();
         Some((x + k * nu, (cov + cov.transpose()) * 0.5))
-    }
-
-    /// Collects `(vision, fix)` pairs until the fixes span `align_min_m`, then fits
-    /// `enu_from_world`: `θ = atan2(Σ w×g, Σ w·g)` over the centred pairs, `t = ḡ − R(θ)·w̄`.
-    /// The node's covariance starts as the fix's, with `σψ² = 2σ²/span²` (the caller places the
-    /// node at the fix).
-    fn align(&mut self, world: Vector2<f64>, fix: GpsMeasurement, t_s: f64) {
-        self.stats.aligning += 1;
-        self.pairs.push((world, fix.en_m));
-        let first = self.pairs[0].1;
-        let span = (fix.en_m - first).norm();
-        if span < self.cfg.align_min_m {
-            return;
-        }
-        let n = self.pairs.len() as f64;
-        let w_mean = self.pairs.iter().map(|p| p.0).sum::<Vector2<f64>>() / n;
-        let g_mean = self.pairs.iter().map(|p| p.1).sum::<Vector2<f64>>() / n;
-        let (mut cross, mut dot) = (0.0, 0.0);
-        for (w, g) in &self.pairs {
-            let (a, b) = (w - w_mean, g - g_mean);
-            cross += a.x * b.y - a.y * b.x;
-            dot += a.dot(&b);
-        }
-        let theta = cross.atan2(dot);
-        let t = g_mean - crate::slam::graph::pose2::rotation(theta) * w_mean;
-        self.enu_from_world = Some(Pose2::new(t.x, t.y, theta));
-        let r = crate::slam::graph::pose2::rotation(-theta);
-        let mut cov = Matrix3::zeros();
-        cov.fixed_view_mut::<2, 2>(0, 0)
-            .copy_from(&(r * fix.cov_m2 * r.transpose()));
-        cov[(2, 2)] = 2.0 * fix.cov_m2.trace() / (span * span);
-        self.bias = self.cfg.bias_state.then(|| {
-            let r_world = cov.fixed_view::<2, 2>(0, 0).into_owned();
-            Bias::at_fix(&r_world, self.cfg.white_fraction, t_s)
-        });
-        self.node_cov = cov;
-        self.stats.aligned_at_s = Some(t_s);
     }
 }
 

@@ -136,7 +136,7 @@ impl Default for GpsConfig {
             white_fraction: 0.12,
             bias_state: false,
             refine_without_fixes: false,
-            heading: HeadingRule::FusedVector,
+            heading: HeadingRule::Course,
             align_min_m: 30.0,
             odometry_sigma_fraction: 0.1,
             odometry_yaw_sigma_rad_per_m: 0.002,
