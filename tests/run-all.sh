@@ -10,6 +10,7 @@ command -v gpspipe >/dev/null 2>&1 || need_pkgs+=(gpsd-clients)
 command -v socat >/dev/null 2>&1 || need_pkgs+=(socat)
 command -v shellcheck >/dev/null 2>&1 || need_pkgs+=(shellcheck)
 command -v systemd-analyze >/dev/null 2>&1 || need_pkgs+=(systemd)
+command -v python3 >/dev/null 2>&1 || need_pkgs+=(python3)
 if [ ${#need_pkgs[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     echo "== installing ${need_pkgs[*]}"
@@ -79,6 +80,19 @@ case $seeds_json in
   *'"failed":0,"median_drift_pct":'[0-9]*) ;;
   *) echo "tools/drift-seeds.sh: no median drift"; exit 1 ;;
 esac
+
+echo "== fusion suite: 3 scenarios of 60 s (the whole suite: docs/fusion-suite.md)"
+suite_json=$(tools/fusion-suite.py --scenarios city-loop,canyon --seconds 60 --random 1 \
+  --minutes 1 --jobs 2 --table /dev/stderr | tail -n 1)
+echo "$suite_json"
+python3 -c '
+import json, sys
+s = json.loads(sys.argv[1])
+if len(s["scenarios"]) != 3:
+    sys.exit("fusion suite: %d of 3 scenarios ran: %s" % (len(s["scenarios"]), s["failures"]))
+if s["failures"]:
+    sys.exit("fusion suite: " + "; ".join(s["failures"]))
+' "$suite_json"
 
 echo "== fuzz smoke"
 if [ -x fuzz/smoke.sh ]; then

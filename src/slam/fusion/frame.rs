@@ -28,9 +28,11 @@ use crate::slam::highlevel::handover::{compound_planar, planar_pose};
 use crate::slam::lowlevel::estimate::LocalEstimate;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
 use std::f64::consts::FRAC_PI_2;
+use std::ops::AddAssign;
 
 mod align;
 mod bias;
+mod doppler;
 mod refusal;
 mod scale;
 mod step;
@@ -51,6 +53,8 @@ pub struct GpsFusionStats {
     pub aligning: usize,
     /// Fixes overtaken by a later one before a frame could take them.
     pub superseded: usize,
+    /// Predictions corrected by the receiver's velocity (`doppler_prediction`).
+    pub doppler_predicted: usize,
     /// Times a run of more than `max_refused_in_row` refused fixes restarted the position from
     /// the fix.
     pub resets: usize,
@@ -82,6 +86,8 @@ pub struct GpsFusion {
     /// The vision's displacement since the last fused node by its odometry, `Σ R(ψ_{k−1})·o_k`
     /// (world frame): what the graph's corrections of the node poses do not move.
     moved_since_fused: Vector2<f64>,
+    /// Covariance of `(moved_since_fused, ψ)` ([`GpsFusion::chain_since_fused`]).
+    moved_cov: Matrix3<f64>,
     last_fused_t_s: Option<f64>,
     previous_world: Option<(f64, Vector2<f64>)>,
     velocity_world: Vector2<f64>,
@@ -119,6 +125,7 @@ impl GpsFusion {
             node_cov: Matrix3::zeros(),
             last_fused: None,
             moved_since_fused: Vector2::zeros(),
+            moved_cov: Matrix3::zeros(),
             last_fused_t_s: None,
             previous_world: None,
             velocity_world: Vector2::zeros(),
@@ -246,14 +253,11 @@ impl GpsFusion {
         // The graph's odometry edge gets the same floor, or MLR would trust the chain over the
         // anchors and pull the nodes back along it.
         step.odometry_floor = Some(floor);
-        let (_, predicted_cov) = compound_planar(
-            &previous,
-            &self.node_cov,
-            &odometry,
-            &(scaled_covariance(&h.pose_covariance_planar, scale) + floor),
-        );
+        let odometry_cov = scaled_covariance(&h.pose_covariance_planar, scale) + floor;
+        let (_, predicted_cov) =
+            compound_planar(&previous, &self.node_cov, &odometry, &odometry_cov);
         self.node_cov = predicted_cov;
-        self.moved_since_fused += crate::slam::graph::pose2::rotation(previous.z) * odometry.xy();
+        self.chain_since_fused(previous.z, &odometry, &odometry_cov);
         if let Some(b) = &mut self.bias {
             b.through_step(&previous, &odometry);
         }
@@ -275,7 +279,7 @@ impl GpsFusion {
                 step.odometry_scale = Some(s.clamp(MIN_SCALE, MAX_SCALE));
             }
         }
-        let x_pred = front.world_from_node()[node.index()].to_vector();
+        let mut x_pred = front.world_from_node()[node.index()].to_vector();
         let lag_s = e.t_s - t_fix;
         let Some(enu_from_world) = self.enu_from_world else {
             let at_fix = x_pred.xy() - self.velocity_world * lag_s;
@@ -292,6 +296,10 @@ impl GpsFusion {
         let z = r * fix.en_m + world_from_enu.translation() + self.velocity_world * lag_s;
         let cov_z = r * fix.cov_m2 * r.transpose();
         let doppler_now = self.integrate_doppler(t_fix, fix.velocity_en_mps.map(|v| r * v), lag_s);
+        let predicted_cov = self.node_cov;
+        if self.cfg.doppler_prediction {
+            self.predict_by_doppler(&mut x_pred, e.t_s, doppler_now);
+        }
         let (w, tau) = (self.cfg.white_fraction, self.cfg.bias_tau_s);
         if let Some(b) = &mut self.bias {
             b.decay(e.t_s, tau, w, &cov_z);
@@ -304,7 +312,22 @@ impl GpsFusion {
                     bias_after = Some(b);
                     (x, p)
                 }),
-            None => self.kalman(&x_pred, &z, &cov_z),
+            None if self.cfg.follow_bias => {
+                // The state follows the receiver's slow error: the fix's own noise is its
+                // white share, and the node's covariance grows by the bias's change since the
+                // last fused fix, `2(1 − w)·R·(1 − e^{−Δt/τ})`.
+                // The gate still judges the fix by its whole covariance.
+                let dt = self.last_fused_t_s.map_or(f64::INFINITY, |t| e.t_s - t);
+                let change = 2.0 * (1.0 - w) * (1.0 - (-dt / tau).exp());
+                self.kalman(&x_pred, &z, &cov_z, self.cfg.gate_chi2)
+                    .and_then(|_| {
+                        self.node_cov
+                            .fixed_view_mut::<2, 2>(0, 0)
+                            .add_assign(&(cov_z * change));
+                        self.kalman(&x_pred, &z, &(cov_z * w), 0.0)
+                    })
+            }
+            None => self.kalman(&x_pred, &z, &cov_z, self.cfg.gate_chi2),
         };
         let fused = match update {
             Some(f) => Some(f),
@@ -320,6 +343,7 @@ impl GpsFusion {
         };
         let Some((mut x, mut cov)) = fused else {
             self.stats.rejected += 1;
+            self.node_cov = predicted_cov;
             self.window
                 .push(e.t_s, &raw_odometry, None, self.cfg.window_s);
             return step;
@@ -408,7 +432,7 @@ impl GpsFusion {
         step.anchor = Some((Pose2::from_vector(&x), cov));
         self.node_cov = cov;
         self.last_fused = Some(x.xy());
-        self.moved_since_fused = Vector2::zeros();
+        self.restart_chain(&cov);
         self.last_fused_t_s = Some(e.t_s);
         self.stats.fused += 1;
         step
@@ -431,12 +455,13 @@ impl GpsFusion {
     }
 
     /// `x⁺ = x + K·ν`, `K = P·Hᵀ·S⁻¹`, `S = H·P·Hᵀ + R`, `P⁺ = (I − K·H)·P·(I − K·H)ᵀ + K·R·Kᵀ`
-    /// with `H = [I₂ 0]`; `None` when the NIS `νᵀS⁻¹ν` fails the gate.
+    /// with `H = [I₂ 0]`; `None` when the NIS `νᵀS⁻¹ν` fails the gate (`gate_chi2` > 0).
     fn kalman(
         &self,
         x: &Vector3<f64>,
         z: &Vector2<f64>,
         r: &Matrix2<f64>,
+        gate_chi2: f64,
     ) -> Option<(Vector3<f64>, Matrix3<f64>)> {
         let h = Matrix2x3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
         let p = self.node_cov;
@@ -444,7 +469,7 @@ impl GpsFusion {
         let s_inv = s.try_inverse()?;
         let nu = z - x.xy();
         let nis = nu.dot(&(s_inv * nu));
-        if self.cfg.gate_chi2 > 0.0 && nis > self.cfg.gate_chi2 {
+        if gate_chi2 > 0.0 && nis > gate_chi2 {
             return None;
         }
         let k: Matrix3x2<f64> = p * h.transpose() * s_inv;

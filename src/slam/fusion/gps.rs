@@ -93,6 +93,13 @@ pub struct GpsConfig {
     /// `scale_min_m`; takes the place of `scale_from_gps`.
     pub scale_from_doppler: bool,
     pub scale_tau_s: f64,
+    /// Correct the vision's prediction of a fix's node by the receiver's velocity integrated
+    /// since the last fused node (`frame/doppler.rs`), before the fix is fused.
+    pub doppler_prediction: bool,
+    /// Fuse a fix with its white share of the covariance (`white_fraction`) and let the node
+    /// follow the receiver's bias as it changes (`bias_tau_s`), instead of treating each fix's
+    /// whole error as independent of the last.
+    pub follow_bias: bool,
     /// A row counts as fused (NMEA `gps` kind) this long after the last fused fix, seconds;
     /// after that vision carries it alone (`estimated`).
     pub fused_within_s: f64,
@@ -145,8 +152,10 @@ impl Default for GpsConfig {
             window_min_m: 100.0,
             scale_from_gps: false,
             scale_min_m: 200.0,
-            scale_from_doppler: false,
+            scale_from_doppler: true,
             scale_tau_s: 30.0,
+            doppler_prediction: true,
+            follow_bias: false,
         }
     }
 }

@@ -80,7 +80,7 @@ impl GpsFusion {
             self.integrate_doppler(t_fix, fix.velocity_en_mps.map(|v| r * v), lag_s);
         self.last_fix = Some((z, cov_z));
         self.last_fused = Some(xy);
-        self.moved_since_fused = Vector2::zeros();
+        self.restart_chain(&cov);
         self.last_fused_t_s = Some(t_s);
         Some((Pose2::new(xy.x, xy.y, wrap_angle(x_pred.z)), cov))
     }

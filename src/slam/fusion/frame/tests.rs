@@ -5,6 +5,8 @@ use crate::slam::highlevel::handover::Handover;
 use crate::slam::highlevel::GraphRequest;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
+mod doppler;
+
 /// A level pose at `(x, z)` heading `θ` as the low level gives it.
 fn iso(p: &Pose2) -> Isometry3<f64> {
     Isometry3::from_parts(
@@ -26,6 +28,8 @@ struct Drive {
     anchors: usize,
     fusion: GpsFusion,
     resets: Vec<FusionReset>,
+    /// The smallest eigenvalue of the node covariance over the drive.
+    min_cov_eigenvalue: f64,
 }
 
 /// The drives' fixes are white (σ 3 m, independent), unlike a receiver's: the tests pin counts
@@ -122,6 +126,7 @@ fn drive_in(seconds: f64, faults: Faults, cfg: GpsConfig) -> Drive {
     let mut frames = Vec::new();
     let mut anchors = 0;
     let mut resets = Vec::new();
+    let mut min_cov_eigenvalue = f64::INFINITY;
     for k in 1..=steps {
         let t = k as f64 * dt;
         let step = truth_step(k);
@@ -157,12 +162,15 @@ fn drive_in(seconds: f64, faults: Faults, cfg: GpsConfig) -> Drive {
             .filter(|r| matches!(r, GraphRequest::Anchor { .. }))
             .count();
         frames.push((t, truth, frame.world_from_vehicle));
+        let eig = fusion.node_cov.symmetric_eigenvalues().min();
+        min_cov_eigenvalue = min_cov_eigenvalue.min(eig);
     }
     Drive {
         frames,
         anchors,
         fusion,
         resets,
+        min_cov_eigenvalue,
     }
 }
 
