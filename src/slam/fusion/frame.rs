@@ -28,7 +28,6 @@ use crate::slam::highlevel::handover::{compound_planar, planar_pose};
 use crate::slam::lowlevel::estimate::LocalEstimate;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
 use std::f64::consts::FRAC_PI_2;
-use std::ops::AddAssign;
 
 mod align;
 mod bias;
@@ -36,6 +35,7 @@ mod doppler;
 mod refusal;
 mod scale;
 mod step;
+mod white;
 use bias::Bias;
 use refusal::RefusedRun;
 pub use refusal::{FusionReset, ResetCause};
@@ -109,6 +109,8 @@ pub struct GpsFusion {
     doppler_scale: DopplerScale,
     /// Courses refused in a row by `heading_gate_chi2`.
     course_refused: usize,
+    /// The receiver's white noise from its fixes and velocities (`follow_bias`).
+    white: white::WhiteNoise,
     pub stats: GpsFusionStats,
 }
 
@@ -138,6 +140,7 @@ impl GpsFusion {
             window: TrackWindow::new(),
             doppler_scale: DopplerScale::default(),
             course_refused: 0,
+            white: white::WhiteNoise::default(),
             stats: GpsFusionStats::default(),
         }
     }
@@ -296,6 +299,8 @@ impl GpsFusion {
         let z = r * fix.en_m + world_from_enu.translation() + self.velocity_world * lag_s;
         let cov_z = r * fix.cov_m2 * r.transpose();
         let doppler_now = self.integrate_doppler(t_fix, fix.velocity_en_mps.map(|v| r * v), lag_s);
+        let gap_s = self.cfg.fused_within_s;
+        self.white.on_fix(e.t_s, z, doppler_now, gap_s);
         let predicted_cov = self.node_cov;
         if self.cfg.doppler_prediction {
             self.predict_by_doppler(&mut x_pred, e.t_s, doppler_now);
@@ -312,21 +317,7 @@ impl GpsFusion {
                     bias_after = Some(b);
                     (x, p)
                 }),
-            None if self.cfg.follow_bias => {
-                // The state follows the receiver's slow error: the fix's own noise is its
-                // white share, and the node's covariance grows by the bias's change since the
-                // last fused fix, `2(1 − w)·R·(1 − e^{−Δt/τ})`.
-                // The gate still judges the fix by its whole covariance.
-                let dt = self.last_fused_t_s.map_or(f64::INFINITY, |t| e.t_s - t);
-                let change = 2.0 * (1.0 - w) * (1.0 - (-dt / tau).exp());
-                self.kalman(&x_pred, &z, &cov_z, self.cfg.gate_chi2)
-                    .and_then(|_| {
-                        self.node_cov
-                            .fixed_view_mut::<2, 2>(0, 0)
-                            .add_assign(&(cov_z * change));
-                        self.kalman(&x_pred, &z, &(cov_z * w), 0.0)
-                    })
-            }
+            None if self.cfg.follow_bias => self.follow_bias(&x_pred, &z, &cov_z, e.t_s),
             None => self.kalman(&x_pred, &z, &cov_z, self.cfg.gate_chi2),
         };
         let fused = match update {
@@ -456,7 +447,7 @@ impl GpsFusion {
 
     /// `x⁺ = x + K·ν`, `K = P·Hᵀ·S⁻¹`, `S = H·P·Hᵀ + R`, `P⁺ = (I − K·H)·P·(I − K·H)ᵀ + K·R·Kᵀ`
     /// with `H = [I₂ 0]`; `None` when the NIS `νᵀS⁻¹ν` fails the gate (`gate_chi2` > 0).
-    fn kalman(
+    pub(super) fn kalman(
         &self,
         x: &Vector3<f64>,
         z: &Vector2<f64>,
