@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Fuzz smoke run for CI: the nmea_decode target for FUZZ_SECONDS (default 30) seconds.
+# Fuzz smoke run for CI: each target for FUZZ_SECONDS (default 30) seconds: nmea_decode (seeds/,
+# nmea.dict) and map_import (map_seeds/: a small route map file and its raw payload).
 # Full run (the 10 minutes): FUZZ_SECONDS=600 fuzz/smoke.sh
 # Needs cargo-fuzz (installed here if missing) and a nightly compiler or RUSTC_BOOTSTRAP=1
 # (set below: libFuzzer needs -Zsanitizer flags). Exits non-zero on any crash or failed invariant.
@@ -16,24 +17,33 @@ if ! cargo fuzz --version >/dev/null 2>&1; then
 fi
 
 export RUSTC_BOOTSTRAP=1
-args=(nmea_decode)
+target_dir=()
 if [[ -n "${CARGO_TARGET_DIR:-}" ]]; then
-    args=(--target-dir "$CARGO_TARGET_DIR/fuzz" nmea_decode)
+    target_dir=(--target-dir "$CARGO_TARGET_DIR/fuzz")
 fi
-if ! cargo fuzz build "${args[@]}"; then
-    echo "FAILED: the fuzz target does not build"
-    exit 1
-fi
-mkdir -p corpus/nmea_decode
 log="$(mktemp)"
 trap 'rm -f "$log"' EXIT
-status=0
-cargo fuzz run "${args[@]}" corpus/nmea_decode seeds -- \
-    -dict=nmea.dict -max_total_time="$seconds" -print_final_stats=1 >"$log" 2>&1 || status=$?
-grep -E '^#[0-9]+[[:space:]]+DONE' "$log" || true
-if [[ $status -ne 0 ]]; then
-    tail -n 60 "$log"
-    echo "FAILED: fuzz target nmea_decode found a crash or a broken invariant (artifacts/nmea_decode/)"
-    exit "$status"
-fi
-echo "ok: nmea_decode fuzzed for ${seconds} s, no crash"
+
+# fuzz TARGET SEED_DIR [libFuzzer flags...]
+fuzz() {
+    local target="$1" seeds="$2"
+    shift 2
+    if ! cargo fuzz build "${target_dir[@]}" "$target"; then
+        echo "FAILED: the fuzz target $target does not build"
+        exit 1
+    fi
+    mkdir -p "corpus/$target"
+    local status=0
+    cargo fuzz run "${target_dir[@]}" "$target" "corpus/$target" "$seeds" -- \
+        "$@" -max_total_time="$seconds" -print_final_stats=1 >"$log" 2>&1 || status=$?
+    grep -E '^#[0-9]+[[:space:]]+DONE' "$log" || true
+    if [[ $status -ne 0 ]]; then
+        tail -n 60 "$log"
+        echo "FAILED: fuzz target $target found a crash or a broken invariant (artifacts/$target/)"
+        exit "$status"
+    fi
+    echo "ok: $target fuzzed for ${seconds} s, no crash"
+}
+
+fuzz nmea_decode seeds -dict=nmea.dict
+fuzz map_import map_seeds

@@ -74,6 +74,8 @@ pub struct Config {
     /// The GPS fusion: any key of [`crate::slam::fusion::gps::GpsConfig`].
     #[serde(default)]
     pub fusion: toml::Table,
+    /// The route map store.
+    pub maps: MapsConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -146,7 +148,7 @@ pub struct LogConfig {
     pub level: String,
 }
 
-const SECTIONS: [&str; 6] = ["gps", "camera", "output", "log", "slam", "fusion"];
+const SECTIONS: [&str; 7] = ["gps", "camera", "output", "log", "slam", "fusion", "maps"];
 
 impl Config {
     /// The embedded default alone.
@@ -332,7 +334,7 @@ impl Config {
                 "a device, pty, FIFO or file path, or \"-\"".into(),
             );
         }
-        Ok(())
+        self.maps.validate()
     }
 
     /// When a source counts as lost, and how long the filter alone may carry the output.
@@ -375,5 +377,7 @@ impl Config {
 }
 
 mod layers;
+mod maps;
+pub use maps::{MapsConfig, StoreEnv};
 #[cfg(test)]
 mod tests;

@@ -28,6 +28,9 @@
 //! - [`eval`]: scoring a run against ground truth (errors, ATE, drift, outages, report); takes
 //!   the dataset as [`drive`] values (its own file part reads the run's CSVs and writes the
 //!   report).
+//! - [`maps`]: route maps for recurrent routes: the stored format (separate from the live
+//!   filter state), its file encoding, validation, the conversion from the live high level;
+//!   its [`maps::store`] (SQLite) is the one part that does I/O.
 //!
 //! Edge (I/O, threads):
 //! - [`config`]: embedded commented defaults → file → `NAVGATE_*` env → CLI flags.
@@ -39,7 +42,7 @@
 //!   bauds, raw 8N1 termios).
 //! - [`outputs`]: the navigator port: non-blocking writes that drop stale sentences.
 //! - [`pipeline`]: the only place that wires sources → camera, SLAM and core threads → sinks.
-//! - [`cli`]: the command-line contract (`navgate run|demo|nmea check|sim|replay|eval|posegraph`).
+//! - [`cli`]: the command-line contract (`navgate run|demo|nmea check|sim|replay|eval|posegraph|maps`).
 //!
 //! Dependencies point inward: no core module imports an edge module (`tests/run-all.sh` checks
 //! it), `outputs` imports neither `sensors` nor `eval`, and `eval` does not import `sensors`.
@@ -52,6 +55,7 @@ pub mod drive;
 pub mod eval;
 pub mod gateway;
 pub mod geo;
+pub mod maps;
 pub mod nmea;
 pub mod outputs;
 pub mod pipeline;

@@ -35,13 +35,14 @@ if grep -rn '#\[path' src; then
   exit 1
 fi
 echo "== dependencies point inward: no core module imports the edge"
-# Core: slam nmea geo camera vision sim gateway time drive, rng.rs and all of eval (eval's file
+# Core: slam nmea geo camera vision sim gateway time drive maps (its store reads SQLite and imports
+# no edge module), rng.rs and all of eval (eval's file
 # part, reading a run's CSVs and writing the report, takes paths but imports no edge module).
 # Edge: sensors outputs pipeline cli serial, and config's file reading: `Config::load` is the
 # one function that reads a file; config's value types (and the pure `Config::default_config`)
 # are fine in the core. Also: outputs imports neither sensors nor eval.
 core_src=(src/slam src/nmea src/geo src/camera src/vision src/sim src/gateway src/time src/drive
-  src/rng.rs src/eval)
+  src/rng.rs src/eval src/maps)
 edge_use='crate::(sensors|outputs|pipeline|cli|serial)\b|crate::\{[^}]*\b(sensors|outputs|pipeline|cli|serial)\b|\bConfig::load\b'
 if grep -rnE "$edge_use" "${core_src[@]}"; then
   echo "core modules above import the edge (sensors, outputs, pipeline, cli, serial, Config::load)"

@@ -1,9 +1,10 @@
-//! The command-line contract: `navgate run | demo | nmea check | sim | replay | eval | posegraph`. Machine-readable commands end
+//! The command-line contract: `navgate run | demo | nmea check | sim | replay | eval | posegraph | maps`. Machine-readable commands end
 //! with one JSON object on the last line. Names and flags are stable once released.
 
 mod check;
 mod demo;
 mod eval;
+mod maps;
 mod posegraph;
 mod replay;
 mod run;
@@ -45,6 +46,11 @@ pub enum Command {
     Sim(SimArgs),
     /// Optimise a 2D pose graph (g2o, TORO or iSAM text); last line JSON.
     Posegraph(PosegraphArgs),
+    /// Route maps in the store: list, show, export, import, delete, rollback; last line JSON.
+    Maps {
+        #[command(subcommand)]
+        command: maps::MapsCommand,
+    },
     /// NMEA tools.
     Nmea {
         #[command(subcommand)]
@@ -261,6 +267,7 @@ pub fn main() -> ExitCode {
         Command::Eval(args) => eval::eval(args),
         Command::Replay(args) => replay::replay(args),
         Command::Posegraph(args) => posegraph::posegraph(args),
+        Command::Maps { command } => maps::maps(command),
         Command::Nmea {
             command:
                 NmeaCommand::Check {

@@ -82,3 +82,41 @@ fn syntax_error_names_the_file_and_line() {
     let m = e.to_string();
     assert!(m.contains("bad.toml") && m.contains("line 2"), "{m}");
 }
+
+#[test]
+fn maps_keys_layer_and_their_errors_name_the_key() {
+    let c = Config::default_config().expect("default");
+    assert_eq!(
+        (
+            c.maps.store.as_str(),
+            c.maps.keep_versions,
+            c.maps.active.as_str()
+        ),
+        ("", 5, "")
+    );
+    let c = Config::load(
+        None,
+        env(&[
+            ("NAVGATE_MAPS_STORE", "/tmp/m.sqlite"),
+            ("NAVGATE_MAPS_ACTIVE", "bus-12"),
+        ]),
+        &[("maps.keep_versions", "9".to_string())],
+    )
+    .expect("load");
+    assert_eq!(c.maps.store, "/tmp/m.sqlite");
+    assert_eq!(c.maps.active, "bus-12");
+    assert_eq!(c.maps.keep_versions, 9);
+    let e = Config::load(None, env(&[("NAVGATE_MAPS_KEEP_VERSIONS", "0")]), &[]).expect_err("0");
+    assert_eq!(e.to_string(), "`maps.keep_versions` = 0: allowed: 1 to 100");
+    let e = Config::load(None, env(&[("NAVGATE_MAPS_ACTIVE", "a/b")]), &[]).expect_err("name");
+    assert!(
+        e.to_string()
+            .starts_with("`maps.active` = \"a/b\": allowed: empty"),
+        "{e}"
+    );
+    let e = Config::load(None, env(&[("NAVGATE_MAPS_STOER", "x")]), &[]).expect_err("unknown");
+    assert!(
+        e.to_string().contains("stoer") && e.to_string().contains("maps"),
+        "{e}"
+    );
+}

@@ -90,6 +90,12 @@ impl HighLevel {
         &self.world_from_node
     }
 
+    /// `landmarks_m()[k]`: the landmarks of the sub-map that started at node `k`, in its frame
+    /// (empty until its hand-over).
+    pub fn landmarks_m(&self) -> &[Vec<nalgebra::Vector3<f64>>] {
+        &self.landmarks_m
+    }
+
     /// Scales the vision odometry of the nodes and sub-map poses from now on:
     /// `t ← s·t`, `P ← J·P·Jᵀ`, `J = diag(s, s, 1)`.
     pub fn set_odometry_scale(&mut self, scale: f64) {

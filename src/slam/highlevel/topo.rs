@@ -61,6 +61,8 @@ pub struct Topo {
     mlr: Mlr,
     /// Covariance of each graph edge (Dijkstra weights, coupling summation).
     edge_covariance: Vec<Matrix3<f64>>,
+    /// What made each graph edge.
+    edge_kinds: Vec<EdgeKind>,
     travelled_m: Vec<f64>,
     prints: Vec<SiftPrint>,
     rng: SplitMix64,
@@ -82,6 +84,7 @@ impl Topo {
             sift: SiftParams::default(),
             mlr: Mlr::new(graph).expect("a graph without edges is valid"),
             edge_covariance: Vec::new(),
+            edge_kinds: Vec::new(),
             travelled_m: vec![0.0],
             prints: Vec::new(),
             rng: SplitMix64::new(0x700, 1),
@@ -116,6 +119,7 @@ impl Topo {
         };
         if self.mlr.add_edge(edge).is_ok() {
             self.edge_covariance.push(odometry.covariance);
+            self.edge_kinds.push(EdgeKind::Odometry);
         }
         self.travelled_m.push(travelled_m);
         k
@@ -146,6 +150,7 @@ impl Topo {
             return false;
         }
         self.edge_covariance.push(*covariance);
+        self.edge_kinds.push(EdgeKind::Anchor);
         self.unconverged = true;
         true
     }
@@ -199,6 +204,7 @@ impl Topo {
                 };
                 if self.mlr.add_edge(edge).is_ok() {
                     self.edge_covariance.push(covariance);
+                    self.edge_kinds.push(EdgeKind::Loop);
                     self.mlr.update(&MlrOptions::incremental());
                     self.unconverged = true;
                     out.corrected = Some(self.nodes().to_vec());
@@ -364,7 +370,9 @@ fn inverse_with_covariance(z: &Pose2, c: &Matrix3<f64>) -> (Vector3<f64>, Matrix
     (inv, j * c * j.transpose())
 }
 
+mod export;
 mod jobs;
+pub use export::{EdgeKind, SiftPrintView};
 pub use jobs::{GraphJob, GraphNews};
 
 #[cfg(test)]

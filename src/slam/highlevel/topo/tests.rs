@@ -67,6 +67,7 @@ fn the_global_uncertainty_grows_along_the_chain_and_a_loop_takes_the_shorter_pat
     topo.mlr.add_edge(edge).expect("valid edge");
     topo.edge_covariance
         .push(edge.information.try_inverse().expect("SPD"));
+    topo.edge_kinds.push(super::export::EdgeKind::Loop);
     let after = topo.global_covariance(40).trace();
     assert!(after < 0.05 * traces[40], "{after} vs {}", traces[40]);
     // A node near the end is reached through the loop edge, near the start directly.
