@@ -91,8 +91,11 @@ fn gpsd_reports_dead_reckoning_exactly_while_vision_carries_the_fix() {
     let output = std::fs::read_to_string(run.join("output.nmea")).expect("output.nmea");
     let (positioned, dead_reckoning, estimated) = through_gpsd(&output);
     assert!(positioned >= 22, "{positioned} cycles with a position");
+    // 8 silent epochs; the output stays `fused` for `fused_within_s` (2.5 s) after the last
+    // fused fix, so at least the 6 whole seconds after that are estimated (7 when the first
+    // returning fix is refused).
     assert!(
-        estimated >= 7,
+        estimated >= 6,
         "the silent receiver must give estimated cycles: {estimated}"
     );
     println!(

@@ -214,6 +214,13 @@ fn said(lines: &[String]) -> Said {
     s
 }
 
+/// The median of the save durations seen, µs.
+fn median_us(v: &[f64]) -> Option<f64> {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied()
+}
+
 #[test]
 fn sigkill_while_saving_never_leaves_a_mix() {
     let d = dir("crash");
@@ -222,6 +229,7 @@ fn sigkill_while_saving_never_leaves_a_mix() {
     let mut rng = SplitMix64::new(0x5eed, 19);
     let mut head: Option<String> = None;
     let (mut kills_in_save, mut saves) = (0, 0);
+    let mut save_us: Vec<f64> = Vec::new();
     let start = Instant::now();
     for round in 0..100 {
         let mut child = Command::new(BIN)
@@ -245,7 +253,7 @@ fn sigkill_while_saving_never_leaves_a_mix() {
             let mut lines = Vec::new();
             for l in BufReader::new(stdout).lines().map_while(Result::ok) {
                 let _ = tx.send(l.clone());
-                lines.push(l);
+                lines.push((Instant::now(), l));
             }
             lines
         });
@@ -253,15 +261,22 @@ fn sigkill_while_saving_never_leaves_a_mix() {
             // Anywhere: start-up, opening (and creating) the store, encoding, saving.
             std::thread::sleep(Duration::from_micros((rng.uniform() * 400_000.0) as u64));
         } else {
-            // Inside a save: a random moment of the first 25 ms after a save began (a
-            // 2 km map's commit takes 5-20 ms here).
+            // Inside a save: a random moment of the save as long as the saves seen so far
+            // took (median; a 2 km map's commit takes 5-20 ms, less or more under load).
             let begun = rx.iter().find(|l| l.starts_with("saving ")).is_some();
             assert!(begun, "round {round}: the child never began a save");
-            std::thread::sleep(Duration::from_micros((rng.uniform() * 25_000.0) as u64));
+            let window_us = median_us(&save_us).unwrap_or(10_000.0);
+            std::thread::sleep(Duration::from_micros((rng.uniform() * window_us) as u64));
         }
         child.kill().expect("SIGKILL");
         let status = child.wait().expect("wait");
-        let lines = reader.join().expect("reader");
+        let timed = reader.join().expect("reader");
+        for pair in timed.windows(2) {
+            if pair[0].1.starts_with("saving ") && pair[1].1.starts_with("saved ") {
+                save_us.push((pair[1].0 - pair[0].0).as_secs_f64() * 1e6);
+            }
+        }
+        let lines: Vec<String> = timed.into_iter().map(|(_, l)| l).collect();
         assert!(
             !status.success(),
             "round {round}: the child ended before the kill"
