@@ -222,9 +222,10 @@ fn crossing(route: &Route, city: &City, t0: f64, t1: f64) -> f64 {
 /// Simulates the receiver for `duration_s` (epochs at whole seconds `0..=duration`).
 pub fn simulate(sc: &Scenario, city: &City, route: &Route, duration_s: f64) -> GpsTrack {
     let cfg = sc.gps;
-    let sky = Constellation::new(cfg.satellites, sc.scenario.seed);
-    let mut err = ErrorProcess::new(cfg, sc.scenario.seed);
-    let mut rng = SplitMix64::new(sc.scenario.seed, 0x0E7A);
+    let day = sc.scenario.drive_seed();
+    let sky = Constellation::new(cfg.satellites, day);
+    let mut err = ErrorProcess::new(cfg, day);
+    let mut rng = SplitMix64::new(day, 0x0E7A);
     let antenna_m = route.camera_height_m;
     let mut epochs = Vec::new();
     let mut outages: Vec<OutageInterval> = Vec::new();

@@ -97,11 +97,23 @@ pub struct Meta {
     #[serde(default)]
     pub description: String,
     pub seed: u64,
+    /// Another day on the same city and route: the receiver's error process, its sky and the
+    /// cameras' sensor noise follow this seed instead of `seed` (buildings, furniture and
+    /// textures keep `seed`); traffic, lane offset and the laps' times are the file's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drive_seed: Option<u64>,
     /// Dataset time 0 (RFC 3339).
     pub utc_start: DateTime<Utc>,
     /// Length of the dataset, seconds; default: until the route ends (then the car stays parked).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub duration_s: Option<f64>,
+}
+
+impl Meta {
+    /// The seed of what changes from one drive to the next: `drive_seed`, else `seed`.
+    pub fn drive_seed(&self) -> u64 {
+        self.drive_seed.unwrap_or(self.seed)
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

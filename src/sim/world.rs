@@ -33,6 +33,7 @@ pub struct SimWorld {
     renderer: Renderer,
     /// Camera frame rate of the scenario.
     pub fps: f64,
+    /// The drive's seed (sensor noise).
     seed: u64,
 }
 
@@ -64,7 +65,7 @@ impl SimWorld {
             scenes,
             renderer,
             fps: sc.camera.fps,
-            seed: sc.scenario.seed,
+            seed: sc.scenario.drive_seed(),
         }
     }
 

@@ -236,3 +236,30 @@ fn nmea_round_trips_through_our_parser() {
     }
     assert!(valid > 300, "{valid} valid fixes");
 }
+
+#[test]
+fn another_drive_seed_is_another_day_in_the_same_city() {
+    let (sc, city, route, day1) = run("bus-line");
+    let mut other = sc.clone();
+    other.scenario.drive_seed = Some(sc.scenario.seed ^ 0x5EED);
+    let city2 = City::new(&other);
+    assert_eq!(
+        city2.buildings.list, city.buildings.list,
+        "the city keeps its seed"
+    );
+    let day2 = simulate(&other, &city2, &route, route.end_t_s);
+    // The same zones without a fix, other errors inside the fixes.
+    assert_eq!(day1.outages.len(), day2.outages.len());
+    let (e1, e2) = (day1.fix_errors_m(), day2.fix_errors_m());
+    let differ = e1.iter().zip(&e2).filter(|(a, b)| a != b).count();
+    assert!(
+        differ > e1.len() / 2,
+        "{differ} of {} fixes differ",
+        e1.len()
+    );
+    // Without drive_seed the day is the city's.
+    let mut same = sc.clone();
+    same.scenario.drive_seed = Some(sc.scenario.seed);
+    let again = simulate(&same, &City::new(&same), &route, route.end_t_s);
+    assert_eq!(again.fix_errors_m(), e1);
+}

@@ -90,6 +90,7 @@ pub fn generate(seed: u64, minutes: f64) -> Result<Scenario, GenerateError> {
             name: format!("random-{seed}"),
             description: String::new(),
             seed: rng.next_u64() >> 1,
+            drive_seed: None,
             utc_start: Utc.timestamp_opt(0, 0).single().unwrap_or_default(),
             duration_s: None,
         },
