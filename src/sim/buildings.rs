@@ -3,7 +3,7 @@
 //! and the facades along each street for the GPS sky mask.
 
 use super::grid::{Axis, Grid, Rect, SegmentId};
-use super::scenario::CitySection;
+use super::scenario::{ChangeSection, CitySection};
 use crate::rng::SplitMix64;
 use std::collections::HashMap;
 
@@ -56,9 +56,29 @@ struct SideStyle {
 }
 
 impl Buildings {
-    /// Deterministic in `seed`.
-    pub fn generate(grid: &Grid, city: &CitySection, seed: u64) -> Self {
+    /// Deterministic in `seed`; the sides of the streets in `changes` are drawn from the
+    /// change's seed (the city's stream still advances over them, so nothing else moves).
+    pub fn generate(grid: &Grid, city: &CitySection, seed: u64, changes: &[ChangeSection]) -> Self {
         let mut rng = SplitMix64::new(seed, 0xB1D6);
+        let mut changed: HashMap<SegmentId, u64> = HashMap::new();
+        for c in changes {
+            for span in &c.spans {
+                for s in Grid::span_segments(*span) {
+                    changed.insert(s, c.seed);
+                }
+            }
+        }
+        // The rng a side draws from: the city's, or (having advanced the city's over a
+        // scratch copy of the side) the change's own stream for that street.
+        let side_rng = |seg: SegmentId, side: Side| {
+            changed.get(&seg).map(|&s| {
+                let key = match seg {
+                    SegmentId::Ew { i, j } => (u64::from(i) << 33) | (u64::from(j) << 2),
+                    SegmentId::Ns { i, j } => (u64::from(i) << 33) | (u64::from(j) << 2) | 1,
+                };
+                SplitMix64::new(s, key ^ (u64::from(side == Side::Hi) << 1))
+            })
+        };
         let mut canyon: HashMap<SegmentId, [f64; 2]> = HashMap::new();
         for c in &city.canyon {
             for span in &c.spans {
@@ -133,17 +153,26 @@ impl Buildings {
                 ];
                 for (seg, side, along, kerb, inward, band) in rows {
                     let st = style(seg);
-                    let spans = out.fill_side(
-                        &mut rng,
-                        Grid::axis(seg),
-                        along,
-                        kerb,
-                        inward,
-                        band,
-                        b.frontage_m,
-                        b.depth_m,
-                        st,
-                    );
+                    let fill = |out: &mut Buildings, rng: &mut SplitMix64| {
+                        out.fill_side(
+                            rng,
+                            Grid::axis(seg),
+                            along,
+                            kerb,
+                            inward,
+                            band,
+                            b.frontage_m,
+                            b.depth_m,
+                            st,
+                        )
+                    };
+                    let spans = match side_rng(seg, side) {
+                        Some(mut own) => {
+                            fill(&mut Buildings::default(), &mut rng);
+                            fill(&mut out, &mut own)
+                        }
+                        None => fill(&mut out, &mut rng),
+                    };
                     out.facades.entry((seg, side)).or_default().extend(spans);
                 }
             }
@@ -190,17 +219,26 @@ impl Buildings {
                 grid.node_xy(na)[a] - beyond(na),
                 grid.node_xy(nb)[a] + beyond(nb),
             ];
-            let spans = out.fill_side(
-                &mut rng,
-                axis,
-                along,
-                kerb,
-                outward,
-                b.depth_m[1],
-                b.frontage_m,
-                b.depth_m,
-                style(seg),
-            );
+            let fill = |out: &mut Buildings, rng: &mut SplitMix64| {
+                out.fill_side(
+                    rng,
+                    axis,
+                    along,
+                    kerb,
+                    outward,
+                    b.depth_m[1],
+                    b.frontage_m,
+                    b.depth_m,
+                    style(seg),
+                )
+            };
+            let spans = match side_rng(seg, side) {
+                Some(mut own) => {
+                    fill(&mut Buildings::default(), &mut rng);
+                    fill(&mut out, &mut own)
+                }
+                None => fill(&mut out, &mut rng),
+            };
             out.facades.entry((seg, side)).or_default().extend(spans);
         }
         out
@@ -298,7 +336,7 @@ mod tests {
             .expect("shipped")
             .expect("valid");
         let g = Grid::new(&s.city);
-        let b = Buildings::generate(&g, &s.city, s.scenario.seed);
+        let b = Buildings::generate(&g, &s.city, s.scenario.seed, &s.change);
         assert!(b.list.len() > 50, "{} buildings", b.list.len());
         let blocks: Vec<Rect> = (0..g.columns())
             .flat_map(|i| (0..g.rows()).map(move |j| [i, j]))
@@ -343,5 +381,32 @@ mod tests {
                 "{d}"
             );
         }
+    }
+
+    #[test]
+    fn a_change_rebuilds_its_streets_and_nothing_else() {
+        let s = Scenario::builtin("bus-line")
+            .expect("shipped")
+            .expect("valid");
+        let g = Grid::new(&s.city);
+        let before = Buildings::generate(&g, &s.city, s.scenario.seed, &[]);
+        // The block of 5th street between the 1st and 3rd crossings, rebuilt.
+        let change = ChangeSection {
+            spans: vec![[[5, 1], [5, 3]]],
+            seed: 99,
+        };
+        let after = Buildings::generate(&g, &s.city, s.scenario.seed, &[change]);
+        let changed = Grid::span_segments([[5, 1], [5, 3]]);
+        assert_eq!(changed.len(), 2);
+        let mut moved = 0;
+        for (key, spans) in &before.facades {
+            let other = after.facades.get(key).expect("same sides");
+            if changed.contains(&key.0) {
+                moved += usize::from(spans != other);
+            } else {
+                assert_eq!(spans, other, "{key:?} moved");
+            }
+        }
+        assert!(moved >= 2, "{moved} changed sides differ");
     }
 }

@@ -50,7 +50,7 @@ pub struct City {
 impl City {
     pub fn new(sc: &Scenario) -> Self {
         let grid = Grid::new(&sc.city);
-        let buildings = Buildings::generate(&grid, &sc.city, sc.scenario.seed);
+        let buildings = Buildings::generate(&grid, &sc.city, sc.scenario.seed, &sc.change);
         let tunnels = sc
             .tunnel
             .iter()

@@ -88,6 +88,10 @@ pub struct Scenario {
     pub gps: GpsSection,
     #[serde(default)]
     pub vehicle: Vec<VehicleSection>,
+    /// Streets whose buildings were rebuilt (road works, new facades: a stored route map's
+    /// section that no longer matches).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub change: Vec<ChangeSection>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -239,6 +243,15 @@ impl Default for FurnitureSection {
             parked_cars_per_100m: 4.0,
         }
     }
+}
+
+/// The buildings along `spans` (both sides) drawn from `seed` instead of the city's; every
+/// other building stays as it was.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChangeSection {
+    pub spans: Vec<Span>,
+    pub seed: u64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

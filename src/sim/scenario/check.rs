@@ -183,6 +183,9 @@ impl Scenario {
         for (k, z) in self.outage.iter().enumerate() {
             grid.spans(&format!("outage[{k}].spans"), &z.spans)?;
         }
+        for (k, c) in self.change.iter().enumerate() {
+            grid.spans(&format!("change[{k}].spans"), &c.spans)?;
+        }
         self.check_gps()?;
         for (k, v) in self.vehicle.iter().enumerate() {
             let key = format!("vehicle[{k}]");

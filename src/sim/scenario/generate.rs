@@ -115,6 +115,7 @@ pub fn generate(seed: u64, minutes: f64) -> Result<Scenario, GenerateError> {
         outage: Vec::new(),
         gps: GpsSection::default(),
         vehicle: Vec::new(),
+        change: Vec::new(),
     };
     let drawn = zones::draw_zones(&mut rng, &mut sc);
     draw_speeds(&mut rng, &mut sc);
