@@ -83,8 +83,12 @@ case $seeds_json in
 esac
 
 echo "== fusion suite: 3 scenarios of 60 s (the whole suite: docs/fusion-suite.md)"
+# (The table goes to a file: opening /dev/stderr would truncate a log that stderr goes to.)
+suite_table=$(mktemp)
 suite_json=$(tools/fusion-suite.py --scenarios city-loop,canyon --seconds 60 --random 1 \
-  --minutes 1 --jobs 2 --table /dev/stderr | tail -n 1)
+  --minutes 1 --jobs 2 --table "$suite_table" | tail -n 1)
+cat "$suite_table"
+rm -f "$suite_table"
 echo "$suite_json"
 python3 -c '
 import json, sys
