@@ -293,10 +293,10 @@ impl Topo {
         best.map(|(c, z, cov, _)| (c, z, cov))
     }
 
-    /// `P^G` of `node` (eq. 5.1-5.3): coupling summation of the edges' covariances along the
-    /// path from node 0 with the least summed trace (Dijkstra), an edge walked backwards
-    /// contributing its inverse's covariance.
-    pub fn global_covariance(&self, node: usize) -> Matrix3<f64> {
+    /// Dijkstra from node 0 over the edges weighted by their covariance's trace, to the end
+    /// or until `stop_at` is settled: each node's tree edge `(parent, edge, forward)` and the
+    /// nodes in settled order (a parent before its children).
+    fn shortest_path_tree(&self, stop_at: Option<usize>) -> (Vec<Option<TreeEdge>>, Vec<usize>) {
         let graph = self.graph();
         let n = graph.nodes.len();
         let mut adjacency: Vec<Vec<(usize, usize, bool)>> = vec![Vec::new(); n];
@@ -305,8 +305,9 @@ impl Topo {
             adjacency[e.j].push((e.i, k, false));
         }
         let mut dist = vec![f64::INFINITY; n];
-        let mut via: Vec<Option<(usize, usize, bool)>> = vec![None; n];
+        let mut via: Vec<Option<TreeEdge>> = vec![None; n];
         let mut done = vec![false; n];
+        let mut order = Vec::with_capacity(n);
         dist[0] = 0.0;
         for _ in 0..n {
             let Some(u) = (0..n)
@@ -316,7 +317,8 @@ impl Topo {
                 break;
             };
             done[u] = true;
-            if u == node {
+            order.push(u);
+            if stop_at == Some(u) {
                 break;
             }
             for &(v, k, forward) in &adjacency[u] {
@@ -327,6 +329,24 @@ impl Topo {
                 }
             }
         }
+        (via, order)
+    }
+
+    /// Edge `k` as walked from its parent: `(z, C)`, or its inverse's when walked backwards.
+    fn oriented_edge(&self, k: usize, forward: bool) -> (Vector3<f64>, Matrix3<f64>) {
+        let e = &self.graph().edges[k];
+        if forward {
+            (e.z.to_vector(), self.edge_covariance[k])
+        } else {
+            inverse_with_covariance(&e.z, &self.edge_covariance[k])
+        }
+    }
+
+    /// `P^G` of `node` (eq. 5.1-5.3): coupling summation of the edges' covariances along the
+    /// path from node 0 with the least summed trace (Dijkstra), an edge walked backwards
+    /// contributing its inverse's covariance.
+    pub fn global_covariance(&self, node: usize) -> Matrix3<f64> {
+        let (via, _) = self.shortest_path_tree(Some(node));
         let mut path = Vec::new();
         let mut v = node;
         while let Some((u, k, forward)) = via[v] {
@@ -336,12 +356,7 @@ impl Topo {
         let mut pose = Vector3::zeros();
         let mut cov = Matrix3::zeros();
         for &(k, forward) in path.iter().rev() {
-            let e = &graph.edges[k];
-            let (z, c) = if forward {
-                (e.z.to_vector(), self.edge_covariance[k])
-            } else {
-                inverse_with_covariance(&e.z, &self.edge_covariance[k])
-            };
+            let (z, c) = self.oriented_edge(k, forward);
             let (next, j_a, j_b) = compound_planar_with_jacobians(&pose, &z);
             cov = j_a * cov * j_a.transpose() + j_b * c * j_b.transpose();
             pose = next;
@@ -351,6 +366,9 @@ impl Topo {
 }
 
 /// `z⁻¹ = (−R(θ)ᵀ·t, −θ)` and its covariance `J·C·Jᵀ`.
+/// A node's edge in the shortest-path tree: (parent, edge index, walked forward).
+type TreeEdge = (usize, usize, bool);
+
 fn inverse_with_covariance(z: &Pose2, c: &Matrix3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
     let (s, co) = z.theta.sin_cos();
     let (x, y) = (z.x, z.z);

@@ -2,7 +2,7 @@
 //! covariance of each edge, the nodes' path lengths, the SIFT fingerprints, and every node's
 //! global covariance in one pass.
 
-use super::{inverse_with_covariance, SiftPrint, Topo};
+use super::{SiftPrint, Topo};
 use crate::camera::StereoRig;
 use crate::slam::highlevel::fingerprint::FingerprintId;
 use crate::slam::highlevel::handover::compound_planar_with_jacobians;
@@ -71,35 +71,8 @@ impl Topo {
     /// `P_v = J_a·P_u·J_aᵀ + J_b·C_uv·J_bᵀ` (eq. 5.1-5.3), `O(n²)` instead of `O(n³)`. A node
     /// no path reaches gets zero, as there.
     pub fn global_covariances(&self) -> Vec<Matrix3<f64>> {
-        let graph = self.graph();
-        let n = graph.nodes.len();
-        let mut adjacency: Vec<Vec<(usize, usize, bool)>> = vec![Vec::new(); n];
-        for (k, e) in graph.edges.iter().enumerate() {
-            adjacency[e.i].push((e.j, k, true));
-            adjacency[e.j].push((e.i, k, false));
-        }
-        let mut dist = vec![f64::INFINITY; n];
-        let mut via: Vec<Option<(usize, usize, bool)>> = vec![None; n];
-        let mut done = vec![false; n];
-        let mut order = Vec::with_capacity(n);
-        dist[0] = 0.0;
-        for _ in 0..n {
-            let Some(u) = (0..n)
-                .filter(|&u| !done[u] && dist[u].is_finite())
-                .min_by(|&a, &b| dist[a].total_cmp(&dist[b]))
-            else {
-                break;
-            };
-            done[u] = true;
-            order.push(u);
-            for &(v, k, forward) in &adjacency[u] {
-                let d = dist[u] + self.edge_covariance[k].trace();
-                if d < dist[v] {
-                    dist[v] = d;
-                    via[v] = Some((u, k, forward));
-                }
-            }
-        }
+        let n = self.graph().nodes.len();
+        let (via, order) = self.shortest_path_tree(None);
         let mut pose = vec![Vector3::zeros(); n];
         let mut cov = vec![Matrix3::zeros(); n];
         // Settled order: a node's parent is settled (and computed) before it.
@@ -107,12 +80,7 @@ impl Topo {
             let Some((u, k, forward)) = via[v] else {
                 continue;
             };
-            let e = &graph.edges[k];
-            let (z, c) = if forward {
-                (e.z.to_vector(), self.edge_covariance[k])
-            } else {
-                inverse_with_covariance(&e.z, &self.edge_covariance[k])
-            };
+            let (z, c) = self.oriented_edge(k, forward);
             let (next, j_a, j_b) = compound_planar_with_jacobians(&pose[u], &z);
             cov[v] = j_a * cov[u] * j_a.transpose() + j_b * c * j_b.transpose();
             pose[v] = next;
