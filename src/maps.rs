@@ -12,6 +12,10 @@
 //! - [`codec`]: the file: magic, format version, deflated `postcard` payload, its SHA-256
 //!   ([`encode`], [`decode`]); what `navgate maps export` writes and `import` reads.
 //! - [`convert`]: a map from the live high level ([`RouteMap::from_highlevel`]).
+//! - [`localise`]: a stored map as the relocaliser's places and prints
+//!   ([`RouteMap::localiser`]).
+//! - [`refresh`]: a stored route refreshed by a drive on it (sections that no longer match,
+//!   experiences, new places).
 //! - [`synthetic`]: seeded synthetic route maps of a given length (size measurement, tests,
 //!   the crash test's child).
 //! - [`store`]: the SQLite store (WAL, `user_version` migrations, one transaction per save,
@@ -22,6 +26,8 @@
 pub mod codec;
 pub mod convert;
 pub mod format;
+pub mod localise;
+pub mod refresh;
 pub mod store;
 pub mod synthetic;
 pub mod validate;

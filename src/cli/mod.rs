@@ -7,6 +7,7 @@ mod eval;
 mod maps;
 mod posegraph;
 mod replay;
+mod route;
 mod run;
 mod sd_notify;
 mod sim;
@@ -168,6 +169,8 @@ pub struct ReplayArgs {
     /// as RUNDIR/overlay/FRAME.png.
     #[arg(long, value_name = "N")]
     pub overlay_every: Option<u64>,
+    #[command(flatten)]
+    pub route: route::RouteArgs,
 }
 
 #[derive(Debug, clap::Args)]

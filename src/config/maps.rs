@@ -21,6 +21,12 @@ pub struct MapsConfig {
     pub keep_versions: u32,
     /// The route driven when none is named on the command line; empty: none.
     pub active: String,
+    /// A SIFT fingerprint every this many metres while a route is learnt or driven (5-200).
+    pub sift_every_m: f64,
+    /// Length of a section along the route, metres (20-1000).
+    pub section_length_m: f64,
+    /// Save a learnt map every this many km as well as at the end (0.5-100).
+    pub save_every_km: f64,
 }
 
 /// What the default store path depends on.
@@ -53,6 +59,19 @@ impl MapsConfig {
                 value: self.keep_versions.to_string(),
                 allowed: "1 to 100".into(),
             });
+        }
+        for (key, value, lo, hi) in [
+            ("maps.sift_every_m", self.sift_every_m, 5.0, 200.0),
+            ("maps.section_length_m", self.section_length_m, 20.0, 1000.0),
+            ("maps.save_every_km", self.save_every_km, 0.5, 100.0),
+        ] {
+            if !(lo..=hi).contains(&value) {
+                return Err(ConfigError::Invalid {
+                    key: key.into(),
+                    value: value.to_string(),
+                    allowed: format!("{lo} to {hi}"),
+                });
+            }
         }
         if !self.active.is_empty() {
             check_route_name(&self.active).map_err(|e| ConfigError::Invalid {
@@ -116,6 +135,9 @@ mod tests {
             store: store.into(),
             keep_versions: 5,
             active: String::new(),
+            sift_every_m: 20.0,
+            section_length_m: 100.0,
+            save_every_km: 2.0,
         }
     }
 

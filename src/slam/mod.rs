@@ -15,6 +15,8 @@
 //!   track against the fixes ([`fusion::window`]).
 //! - [`graph`]: 2D pose graphs of the high level: MLR, Gauss-Newton, linear correction,
 //!   rotation-first initialisation, g2o/TORO/iSAM formats (§5.6).
+//! - [`relocal`]: relocalisation in a stored route map (SIFT fingerprints near a position or
+//!   over the whole route by descriptor sketches), for the estimator's map constraints.
 //! - [`estimator`]: the one object that owns the levels and the fusion ([`Estimator`]): frames
 //!   and fixes in, estimates and graph jobs out.
 
@@ -23,6 +25,7 @@ pub mod fusion;
 pub mod graph;
 pub mod highlevel;
 pub mod lowlevel;
+pub mod relocal;
 
 pub use estimator::{
     Estimator, EstimatorConfig, EstimatorError, EstimatorStats, FrameResult, Placement,

@@ -17,6 +17,7 @@ mod graph;
 mod progress;
 mod rows;
 
+use super::route::RouteSession;
 use super::ReplayArgs;
 use crate::config::Config;
 use crate::drive::TrajectoryRow;
@@ -39,7 +40,14 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
             "--gps on fuses the fixes at both levels: it needs the high level (drop --loops off)"
         );
     }
-    let cfg = estimator_config(&args, loops, gps_on)?;
+    let (config, mut cfg) = estimator_config(&args, loops, gps_on)?;
+    let mut route = RouteSession::open(&args.route, &config)?;
+    if let Some(r) = &route {
+        r.check_learn(gps_on)?;
+        r.configure(&mut cfg);
+    }
+    // A stored route places the rows on the globe with or without the receiver.
+    let placed = gps_on || route.as_ref().is_some_and(|r| r.stored.is_some());
     let source = open_dataset(&args.dataset)?;
     let input = if gps_on {
         Some(gps::input(source.as_ref())?)
@@ -55,7 +63,10 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|| args.dataset.join("runs").join("replay"));
     std::fs::create_dir_all(&out_dir)
         .with_context(|| format!("cannot create {}", out_dir.display()))?;
-    let (mut estimator, topo) = Estimator::new(rig, &cfg, dashboard_rows)?;
+    let (mut estimator, mut topo) = Estimator::new(rig, &cfg, dashboard_rows)?;
+    if let Some(r) = &route {
+        r.attach(&mut estimator, topo.as_mut())?;
+    }
     let mut gps_summary = None;
     if let Some(input) = &input {
         estimator.set_origin(input.origin);
@@ -90,7 +101,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
                         tally.node_times.push(e.t_s);
                     }
                 }
-                let row = match (gps_on, &r.placement) {
+                let row = match (placed, &r.placement) {
                     (true, Some(p)) => rows::placed_row(e.t_s, p),
                     (true, None) => TrajectoryRow::empty(e.t_s),
                     (false, _) => rows::world_row(e, &f.world_from_vehicle),
@@ -121,6 +132,20 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     };
     let outcome = replay_dataset(source, &mut estimator, topo, on_frame)?;
     progress.done();
+    if route.is_some() {
+        write_map_events(&out_dir.join("map.csv"), &estimator)?;
+    }
+    let learnt = match (&mut route, &outcome.topo) {
+        (Some(r), Some(topo)) if r.learn => {
+            let l = r.learn_and_save(&estimator, topo, &outcome.sift)?;
+            eprintln!(
+                "replay: route {:?} version {} saved ({} bytes, {:.0} ms)",
+                r.name, l.version, l.bytes, l.save_ms
+            );
+            Some(l)
+        }
+        _ => None,
+    };
     let (graph_json, gps_json) = match &outcome.topo {
         Some(topo) => {
             let place = estimator.fusion().zip(estimator.origin());
@@ -178,6 +203,15 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     json["bad_frames"] = counts.bad_frames.into();
     json["high_level"] = graph_json;
     json["gps"] = gps_json;
+    json["route"] = match &route {
+        Some(r) => serde_json::json!({
+            "name": r.name,
+            "stored_version": r.stored.as_ref().map(|(_, v)| v.version_id.clone()),
+            "use": estimator.stats().route,
+            "learnt": learnt,
+        }),
+        None => serde_json::Value::Null,
+    };
     json["output_nmea_cycles"] = serde_json::json!(output_cycles);
     json["wall_s"] = wall_s.into();
     json["out"] = out_dir.display().to_string().into();
@@ -188,12 +222,35 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `RUNDIR/map.csv`: every match of a live fingerprint in the stored route and what became
+/// of it.
+fn write_map_events(path: &std::path::Path, estimator: &Estimator) -> anyhow::Result<()> {
+    let mut csv =
+        String::from("t,live_node,stored_node,experience,inliers,global,innovation_m,nis,outcome\n");
+    for e in estimator.map_events() {
+        let outcome = serde_json::to_value(e.outcome)?;
+        csv.push_str(&format!(
+            "{:.3},{},{},{},{},{},{:.3},{:.2},{}\n",
+            e.t_s,
+            e.live_node,
+            e.stored_node,
+            e.experience,
+            e.inliers,
+            e.global,
+            e.innovation_m,
+            e.nis,
+            outcome.as_str().unwrap_or("")
+        ));
+    }
+    std::fs::write(path, csv).with_context(|| format!("cannot write {}", path.display()))
+}
+
 /// The estimator as the daemon's config gives it (see the module doc), for the levels that run.
 fn estimator_config(
     args: &ReplayArgs,
     loops: bool,
     gps_on: bool,
-) -> anyhow::Result<EstimatorConfig> {
+) -> anyhow::Result<(Config, EstimatorConfig)> {
     let mut overrides: Vec<(String, String)> = Vec::new();
     if let Some(m) = args.measurement {
         overrides.push(("slam.measurement".into(), serde_text(&m)));
@@ -223,7 +280,8 @@ fn estimator_config(
         .map(|(k, v)| (k.as_str(), v.clone()))
         .collect();
     let config = Config::load(args.config.as_deref(), std::env::vars(), &overrides)?;
-    Ok(config.estimator(loops, gps_on)?)
+    let estimator = config.estimator(loops, gps_on)?;
+    Ok((config, estimator))
 }
 
 /// A typed flag's value as the config's text (its serde name).

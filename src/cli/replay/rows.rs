@@ -53,7 +53,8 @@ pub fn vision_row(t_s: f64, east_m: f64, north_m: f64, sigma_m: (f64, f64)) -> T
 }
 
 /// The row of a frame placed on the tangent plane: `source = fused` while fixes are being
-/// fused, `vision` while vision carries the vehicle alone.
+/// fused, `map` while a stored route map's constraints carry it, `vision` while vision
+/// carries the vehicle alone.
 pub fn placed_row(t_s: f64, p: &Placement) -> TrajectoryRow {
     TrajectoryRow {
         t_s,
@@ -65,6 +66,8 @@ pub fn placed_row(t_s: f64, p: &Placement) -> TrajectoryRow {
         sigma_n_m: p.sigma_en_m.1,
         source: if p.gps_fused {
             Source::Fused
+        } else if p.map {
+            Source::Map
         } else {
             Source::Vision
         },

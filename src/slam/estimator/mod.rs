@@ -90,6 +90,8 @@ pub enum EstimatorError {
     FusionWithoutHighLevel,
     #[error("the receiver's fixes are not fused (GPS fusion off)")]
     FusionOff,
+    #[error("a route map needs the high level: its constraints go to the fingerprint graph")]
+    MapWithoutHighLevel,
 }
 
 /// The vehicle on the tangent plane (east = `x`, north = `z` of the pose), once the fixes have
@@ -102,6 +104,8 @@ pub struct Placement {
     pub sigma_en_m: (f64, f64),
     /// A fix was fused within `fusion.fused_within_s`.
     pub gps_fused: bool,
+    /// A stored route map's constraint lies within `route.map_within_m` of travel.
+    pub map: bool,
 }
 
 /// One frame's result.
@@ -135,6 +139,8 @@ pub struct EstimatorStats {
     pub loops_closed: u64,
     /// Corrections of the node poses applied.
     pub corrections: u64,
+    /// The stored route map's use (zeros without one).
+    pub route: RouteStats,
 }
 
 /// The high level and its fusion.
@@ -154,6 +160,10 @@ pub struct Estimator {
     origin: Option<LocalTangentPlane>,
     /// The graph's latest correction, applied at the next frame.
     correction: Option<Vec<Pose2>>,
+    /// A stored route map in use.
+    route: Option<Route>,
+    /// The last frame's time.
+    last_t_s: f64,
     stats: EstimatorStats,
 }
 
@@ -185,6 +195,8 @@ impl Estimator {
                 fusion_cfg: cfg.fusion,
                 origin: None,
                 correction: None,
+                route: None,
+                last_t_s: 0.0,
                 stats: EstimatorStats::default(),
             },
             topo,
@@ -198,6 +210,31 @@ impl Estimator {
 
     pub fn origin(&self) -> Option<&LocalTangentPlane> {
         self.origin.as_ref()
+    }
+
+    /// Drive a stored route map whose plane is the tangent plane at `origin` (its graph side:
+    /// [`Topo::set_localiser`]): the origin is the map's, and the map's matches constrain the
+    /// estimate (module [`route`]), with or without fixes (the fusion runs without any to
+    /// place the vehicle by the map alone). Needs the high level.
+    pub fn use_route_map(
+        &mut self,
+        origin: LocalTangentPlane,
+        cfg: RouteConfig,
+        print_places: Vec<Pose2>,
+    ) -> Result<(), EstimatorError> {
+        let high = self.high.as_mut().ok_or(EstimatorError::MapWithoutHighLevel)?;
+        if high.fusion.is_none() {
+            high.fusion = Some(GpsFusion::new(self.fusion_cfg, Vec::new()));
+        }
+        self.origin = Some(origin);
+        let mut route = Route::new(cfg);
+        route.print_places = print_places;
+        route.placed_sift_every_m = high.front.sift_every_m();
+        if high.fusion.as_ref().is_some_and(|f| f.enu_from_world().is_none()) {
+            high.front.set_sift_every_m(cfg.unplaced_sift_every_m);
+        }
+        self.route = Some(route);
+        Ok(())
     }
 
     /// A receiver fix valid at `t_s`: queued for the frame at or after it. The first measured
@@ -233,6 +270,16 @@ impl Estimator {
         match news {
             GraphNews::Sift(o) => {
                 self.stats.sift_fingerprints += 1;
+                if let (Some(q), Some(route)) = (&o.map_query, self.route.as_mut()) {
+                    route.stats.queries += 1;
+                    route.stats.max_query_ms = route.stats.max_query_ms.max(q.ms);
+                }
+                if let Some(m) = &o.map_match {
+                    self.on_map_match(o.node.index(), m);
+                }
+                if let Some(route) = &self.route {
+                    self.stats.route = route.stats;
+                }
                 if let Some(c) = &o.corrected {
                     self.stats.loops_closed += 1;
                     self.correction = Some(c.clone());
@@ -248,6 +295,7 @@ impl Estimator {
 
     /// One stereo frame captured at `t_s` (see the module doc).
     pub fn step(&mut self, left: &GrayImage, right: &GrayImage, t_s: f64) -> FrameResult {
+        self.last_t_s = t_s;
         let Some(high) = self.high.as_mut() else {
             let local = self.low.step(left, right, t_s);
             self.count(&local);
@@ -286,7 +334,36 @@ impl Estimator {
             }
             self.stats.gps = g.stats;
         }
-        let jobs = jobs(&frame.requests, left, right);
+        let map_from_world = self
+            .route
+            .as_ref()
+            .and(high.fusion.as_ref())
+            .and_then(GpsFusion::enu_from_world);
+        if let (Some(route), Some(_)) = (self.route.as_mut(), map_from_world) {
+            if high.front.sift_every_m() != route.placed_sift_every_m {
+                high.front.set_sift_every_m(route.placed_sift_every_m);
+            }
+        }
+        if let (Some(route), Some(t)) = (self.route.as_mut(), map_from_world) {
+            if route.passed_print(&t.compose(&frame.world_from_vehicle)) && high.front.request_sift()
+            {
+                self.low.request_handover();
+            }
+        }
+        let lost = self
+            .route
+            .as_ref()
+            .is_some_and(|r| r.lost(high.front.travelled_m()));
+        let query_near = map_from_world.filter(|_| !lost);
+        let mut jobs = jobs(&frame.requests, left, right, query_near);
+        if let Some(route) = self.route.as_mut() {
+            for r in &frame.requests {
+                if let GraphRequest::Node { travelled_m, .. } = r {
+                    route.node_travelled_m.push(*travelled_m);
+                }
+            }
+            jobs.append(&mut route.pending);
+        }
         if frame.request_handover {
             self.low.request_handover();
         }
@@ -320,6 +397,10 @@ impl Estimator {
             wgs84: origin.wgs84_from_enu(Enu::new(enu_from_vehicle.x, enu_from_vehicle.z, 0.0)),
             sigma_en_m: g.vehicle_sigma_enu_m(&node_pose, local, high.front.odometry_scale()),
             gps_fused: g.fused_recently(local.t_s),
+            map: self.route.as_ref().is_some_and(|r| {
+                r.last_constraint_m
+                    .is_some_and(|m| high.front.travelled_m() - m <= r.cfg.map_within_m)
+            }),
         })
     }
 
@@ -348,7 +429,12 @@ impl Estimator {
 }
 
 /// The graph's jobs for one frame's requests; a SIFT fingerprint takes a copy of the pair.
-fn jobs(requests: &[GraphRequest], left: &GrayImage, right: &GrayImage) -> Vec<GraphJob> {
+fn jobs(
+    requests: &[GraphRequest],
+    left: &GrayImage,
+    right: &GrayImage,
+    map_from_world: Option<Pose2>,
+) -> Vec<GraphJob> {
     requests
         .iter()
         .map(|r| match *r {
@@ -365,6 +451,7 @@ fn jobs(requests: &[GraphRequest], left: &GrayImage, right: &GrayImage) -> Vec<G
                 node,
                 left: left.clone(),
                 right: right.clone(),
+                map_from_world,
             },
             GraphRequest::Anchor {
                 node,
@@ -391,6 +478,10 @@ pub fn run_inline(estimator: &mut Estimator, topo: &mut Topo, jobs: Vec<GraphJob
         estimator.on_graph_news(news);
     }
 }
+
+mod route;
+pub use route::{MatchEvent, MatchOutcome, RouteConfig, RouteStats};
+use route::Route;
 
 #[cfg(test)]
 mod tests;

@@ -32,6 +32,7 @@ use std::f64::consts::FRAC_PI_2;
 mod align;
 mod bias;
 mod doppler;
+mod map;
 mod refusal;
 mod scale;
 mod step;

@@ -106,6 +106,11 @@ impl HighLevel {
         self.odometry_scale
     }
 
+    /// Path length of the vehicle so far, metres (world frame, scaled odometry).
+    pub fn travelled_m(&self) -> f64 {
+        self.travelled_m
+    }
+
     /// Follows one low-level estimate (see the module doc).
     pub fn on_estimate(&mut self, e: &LocalEstimate) -> HighLevelFrame {
         let mut requests = Vec::new();
@@ -154,6 +159,26 @@ impl HighLevel {
             requests,
             request_handover: turned,
         }
+    }
+
+    /// A SIFT fingerprint every `m` metres from now on besides the turns' (0: at turns only).
+    pub fn set_sift_every_m(&mut self, m: f64) {
+        self.sift_every_m = m;
+    }
+
+    pub fn sift_every_m(&self) -> f64 {
+        self.sift_every_m
+    }
+
+    /// A SIFT fingerprint at the next node (a stored route's fingerprint is being passed);
+    /// `false` when one is due already. The spacing rule counts from here.
+    pub fn request_sift(&mut self) -> bool {
+        if self.sift_due {
+            return false;
+        }
+        self.sift_due = true;
+        self.last_sift_m = self.travelled_m;
+        true
     }
 
     /// The landmarks of every finished sub-map in the world frame through their node's current

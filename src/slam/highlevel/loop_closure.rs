@@ -18,7 +18,11 @@ pub struct LoopConfig {
     /// ... or within this fraction of the path travelled between the two fingerprints
     /// (beyond the thesis): the low level's covariance is over-confident (its heading
     /// especially), and on `city-loop` the 3σ region alone missed every revisit of the second
-    /// lap; 8 % is twice the vision-only drift measured there.
+    /// lap; 8 % is twice the vision-only drift measured there. The path counted is the
+    /// shorter of the path between the two and the two fingerprints' paths from their nearest
+    /// anchored nodes (fused fixes, map constraints): an anchored graph has not drifted. On a
+    /// 2.9 km `bus-line` lap the whole path's 8 % (230 m) let a look-alike facade 180-210 m
+    /// down the same street close a false loop, with GPS and without.
     pub drift_radius_fraction: f64,
     /// Fingerprints taken in the last this many metres of travel are not candidates.
     pub exclude_recent_m: f64,

@@ -8,6 +8,7 @@ use super::handover::compound_planar_with_jacobians;
 use super::loop_closure::{fit_planar_pose, in_search_region, line_score, LoopConfig};
 use crate::camera::StereoRig;
 use crate::rng::SplitMix64;
+use crate::slam::relocal::{Localiser, MapMatch, RelocQuery};
 use crate::slam::graph::{Edge2, Mlr, MlrOptions, Pose2, PoseGraph};
 use crate::slam::lowlevel::init::InitParams;
 use crate::vision::sift::{detect_and_describe, match_descriptors, SiftFeature, SiftParams};
@@ -44,6 +45,9 @@ pub struct SiftOutcome {
     pub sift_ms: f64,
     pub query_ms: f64,
     pub mlr_ms: f64,
+    /// With a route map: the query of the map, and its match.
+    pub map_query: Option<RelocQuery>,
+    pub map_match: Option<MapMatch>,
 }
 
 struct SiftPrint {
@@ -64,10 +68,16 @@ pub struct Topo {
     /// What made each graph edge.
     edge_kinds: Vec<EdgeKind>,
     travelled_m: Vec<f64>,
+    /// Path lengths of the nodes with an anchor (a fused fix or a map constraint), ascending.
+    anchored_m: Vec<f64>,
     prints: Vec<SiftPrint>,
     rng: SplitMix64,
     /// A loop's correction is still converging ([`Topo::refine`]).
     unconverged: bool,
+    /// The stored route map's fingerprints, when one is active.
+    localiser: Option<Localiser>,
+    /// The live world frame on the map's plane, as the frame side last knew it.
+    map_from_world: Option<Pose2>,
 }
 
 impl Topo {
@@ -86,10 +96,22 @@ impl Topo {
             edge_covariance: Vec::new(),
             edge_kinds: Vec::new(),
             travelled_m: vec![0.0],
+            anchored_m: Vec::new(),
             prints: Vec::new(),
             rng: SplitMix64::new(0x700, 1),
             unconverged: false,
+            localiser: None,
+            map_from_world: None,
         }
+    }
+
+    /// Relocalise every later SIFT fingerprint in this stored route.
+    pub fn set_localiser(&mut self, localiser: Localiser) {
+        self.localiser = Some(localiser);
+    }
+
+    pub fn localiser(&self) -> Option<&Localiser> {
+        self.localiser.as_ref()
     }
 
     pub fn nodes(&self) -> &[Pose2] {
@@ -152,7 +174,25 @@ impl Topo {
         self.edge_covariance.push(*covariance);
         self.edge_kinds.push(EdgeKind::Anchor);
         self.unconverged = true;
+        let at = self.travelled_m[node];
+        let k = self.anchored_m.partition_point(|&m| m < at);
+        if self.anchored_m.get(k) != Some(&at) {
+            self.anchored_m.insert(k, at);
+        }
         true
+    }
+
+    /// Path from the node `travelled_m` along to the nearest anchored node, metres (the whole
+    /// path from the start when none is).
+    fn unanchored_m(&self, travelled_m: f64) -> f64 {
+        let k = self.anchored_m.partition_point(|&m| m < travelled_m);
+        let after = self.anchored_m.get(k).map(|m| m - travelled_m);
+        let before = k.checked_sub(1).map(|i| travelled_m - self.anchored_m[i]);
+        match (before, after) {
+            (Some(b), Some(a)) => b.min(a),
+            (Some(x), None) | (None, Some(x)) => x,
+            (None, None) => travelled_m,
+        }
     }
 
     /// Takes the SIFT fingerprint of `node` from its stereo pair (eq. 5.7), looks for a loop
@@ -212,8 +252,33 @@ impl Topo {
             }
             out.mlr_ms = t.elapsed().as_secs_f64() * 1e3;
         }
+        self.query_map(&query, &mut out);
         self.prints.push(query);
         out
+    }
+
+    /// The stored route's query (module [`crate::slam::relocal`]): near the node's map-plane
+    /// position with its global covariance rotated into the map's plane,
+    /// `C' = R·C_xy·Rᵀ`, when the live frame is placed; over the whole route otherwise.
+    fn query_map(&mut self, q: &SiftPrint, out: &mut SiftOutcome) {
+        if self.localiser.is_none() {
+            return;
+        }
+        let prior = self.map_from_world.map(|t| {
+            let at = t.compose(&self.nodes()[q.node]).translation();
+            let c = self.global_covariance(q.node).fixed_view::<2, 2>(0, 0).into_owned();
+            let r = t.rotation();
+            (at, r * c * r.transpose())
+        });
+        let (f, b) = (self.rig.left.fx, self.rig.baseline_m());
+        let width = f64::from(self.rig.left.width);
+        let Some(localiser) = self.localiser.as_mut() else {
+            return;
+        };
+        let (m, report) =
+            localiser.query(&q.features, &q.points_m, prior, &self.loops, width, f, b);
+        out.map_query = Some(report);
+        out.map_match = m;
     }
 
     /// One more incremental MLR step while the last loop's correction has not converged (the
@@ -253,8 +318,13 @@ impl Topo {
         for c in &self.prints {
             let between = self.travelled_m[q.node] - self.travelled_m[c.node];
             let there = self.nodes()[c.node].translation();
+            // The drift since the nearest anchors, when they are closer than the path between.
+            let drifting = between.min(
+                self.unanchored_m(self.travelled_m[q.node])
+                    + self.unanchored_m(self.travelled_m[c.node]),
+            );
             if between < cfg.exclude_recent_m
-                || !in_search_region(&here, &cov_xy, &there, between, &cfg)
+                || !in_search_region(&here, &cov_xy, &there, drifting, &cfg)
             {
                 continue;
             }

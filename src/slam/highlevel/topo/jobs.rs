@@ -18,11 +18,14 @@ pub enum GraphJob {
         odometry: Odometry,
         travelled_m: f64,
     },
-    /// Node `node`'s SIFT fingerprint from this stereo pair, then a loop query.
+    /// Node `node`'s SIFT fingerprint from this stereo pair, then a loop query and, with a
+    /// route map, a query of the map near `map_from_world ∘ world_from_node` (over the whole
+    /// route when the live frame is not placed in the map's).
     Sift {
         node: FingerprintId,
         left: GrayImage,
         right: GrayImage,
+        map_from_world: Option<Pose2>,
     },
     /// A GPS fix fused into `node`: an edge from the fixed node 0.
     Anchor {
@@ -62,7 +65,13 @@ impl Topo {
                 debug_assert_eq!(added, node.index(), "nodes arrive in order");
                 None
             }
-            GraphJob::Sift { node, left, right } => {
+            GraphJob::Sift {
+                node,
+                left,
+                right,
+                map_from_world,
+            } => {
+                self.map_from_world = map_from_world;
                 Some(GraphNews::Sift(self.add_sift(node.index(), &left, &right)))
             }
             GraphJob::Anchor {
