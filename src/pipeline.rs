@@ -56,6 +56,7 @@ const REPLAY_SEND_TIMEOUT: Duration = Duration::from_secs(2);
 
 mod graph_worker;
 mod live_slam;
+pub mod route;
 pub use graph_worker::{GraphPacing, GraphWorker, GRAPH_QUEUE, REPLAY_LAG_FRAMES};
 mod core_side;
 mod vision_stage;
@@ -78,6 +79,8 @@ pub enum PipelineError {
     Estimator(#[from] crate::slam::EstimatorError),
     #[error("the daemon's SLAM needs the high level (it fuses the fixes into its fingerprints)")]
     NoHighLevel,
+    #[error("route map: {0}")]
+    Route(String),
     #[error("cannot read {path}: {source}")]
     Read {
         path: PathBuf,

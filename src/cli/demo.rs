@@ -218,12 +218,17 @@ fn demo_scenario(args: DemoArgs) -> anyhow::Result<ExitCode> {
         gps: gps_path,
         output,
         heartbeat: Default::default(),
-        camera: Some(CameraInput {
-            source: Box::new(camera),
-            pacing,
-            name: format!("simulator {}", sc.scenario.name),
-            estimator: cfg.estimator(true, true)?,
-        }),
+        camera: super::run::with_route(
+            Some(CameraInput {
+                source: Box::new(camera),
+                pacing,
+                name: format!("simulator {}", sc.scenario.name),
+                estimator: cfg.estimator(true, true)?,
+                route: None,
+            }),
+            &args.route,
+            &cfg,
+        )?,
         snapshot: snapshot.clone(),
     };
     let mut status = StatusLine::new(pacing);

@@ -75,6 +75,8 @@ pub struct RunArgs {
     /// (live cameras; needs camera.rig); sets camera.source and camera.path.
     #[arg(long, value_name = "SOURCE")]
     pub camera: Option<String>,
+    #[command(flatten)]
+    pub route: route::RouteArgs,
 }
 
 #[derive(Debug, clap::Args)]
@@ -98,6 +100,8 @@ pub struct DemoArgs {
     /// Config file layered over the built-in default.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    #[command(flatten)]
+    pub route: route::RouteArgs,
 }
 
 #[derive(Debug, clap::Args)]

@@ -43,6 +43,7 @@ pub(super) fn camera_input(cfg: &Config) -> anyhow::Result<Option<CameraInput>> 
                 pacing: Pacing::first_frame_now(cfg.camera.speed),
                 name: format!("dataset {path}"),
                 estimator: estimator.clone(),
+                route: None,
             })
         }
         CameraSource::V4l2 => {
@@ -62,6 +63,7 @@ pub(super) fn camera_input(cfg: &Config) -> anyhow::Result<Option<CameraInput>> 
                 pacing: Pacing::live(),
                 name: format!("V4L2 {path}"),
                 estimator: estimator.clone(),
+                route: None,
             })
         }
         CameraSource::Sim => {
@@ -74,9 +76,31 @@ pub(super) fn camera_input(cfg: &Config) -> anyhow::Result<Option<CameraInput>> 
                 pacing,
                 name: format!("simulator {path}"),
                 estimator: estimator.clone(),
+                route: None,
             })
         }
     })
+}
+
+/// The camera input with the route map the flags or `maps.active` name (none without a
+/// camera: pass-through has no SLAM to constrain).
+pub(super) fn with_route(
+    camera: Option<CameraInput>,
+    route: &super::route::RouteArgs,
+    cfg: &Config,
+) -> anyhow::Result<Option<CameraInput>> {
+    let Some(mut camera) = camera else {
+        if route.route.is_some() {
+            tracing::warn!("--route needs the camera (camera.source): the route map is not used");
+        }
+        return Ok(None);
+    };
+    camera.route = route.open(cfg)?;
+    if let Some(r) = &camera.route {
+        r.check_learn(true)?;
+        tracing::info!(route = %r.name, learn = r.learn, stored = r.stored.is_some(), "route map");
+    }
+    Ok(Some(camera))
 }
 
 pub(super) fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
@@ -101,7 +125,7 @@ pub(super) fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         gps: cfg.gps.path.clone(),
         output: pipeline::output_target(&cfg.output.path, cfg.output.baud),
         heartbeat: heartbeat.clone(),
-        camera: camera_input(&cfg)?,
+        camera: with_route(camera_input(&cfg)?, &args.route, &cfg)?,
         snapshot: Default::default(),
     };
     let health_stop = Arc::new(AtomicBool::new(false));

@@ -31,6 +31,8 @@ pub struct Estimate {
     pub sigma_en_m: (f64, f64),
     /// A fix was fused recently (`fused`), else vision carries the vehicle alone (`estimated`).
     pub gps_fused: bool,
+    /// A stored route map's constraints carry it (the output is still an estimated fix).
+    pub map: bool,
     pub landmarks: usize,
     pub frame_ms: f64,
     /// The low level lost its track on this frame.
@@ -105,6 +107,7 @@ mod tests {
             velocity_en_mps: (10.0, 0.0),
             sigma_en_m: (1.0, 2.0),
             gps_fused: true,
+            map: false,
             landmarks: 20,
             frame_ms: 1.0,
             lost: false,

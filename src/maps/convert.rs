@@ -178,6 +178,7 @@ impl RouteMap {
                 last_seen_unix_ms: meta.created_unix_ms,
                 match_rate: 1.0,
                 drives_seen: 1,
+                failed_in_row: 0,
             })
             .collect();
         let map = RouteMap {

@@ -27,7 +27,12 @@ use serde::{Deserialize, Serialize};
 
 /// The format this code writes and the only one it reads. A change of any struct below is a
 /// new version (with its reader kept, or a migration in the store).
-pub const FORMAT_VERSION: u16 = 1;
+///
+/// - 1: the first (Step 10's store).
+/// - 2: [`SectionStats::failed_in_row`] (the refresh's rule for a section that failed on
+///   two drives running). Version 1 was never written by a released navgate: no reader is
+///   kept.
+pub const FORMAT_VERSION: u16 = 2;
 
 /// Bytes of one SIFT descriptor (128 bins, quantised to `u8` as OpenCV:
 /// `min(255, round(512·d))` of the clipped unit descriptor, see [`crate::vision::sift`]).
@@ -196,6 +201,9 @@ pub struct SectionStats {
     /// Fraction of its fingerprints and landmarks that matched on that drive, `[0, 1]`.
     pub match_rate: f32,
     pub drives_seen: u32,
+    /// Drives in a row on which it failed (a run of fingerprints that no longer matched, or
+    /// a match rate below the refresh's `fail_rate`), 0 after a drive it passed.
+    pub failed_in_row: u32,
 }
 
 /// A route's map, one version of it.

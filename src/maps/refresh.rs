@@ -11,10 +11,13 @@
 //!   facades, road works, other light): the drive's fingerprint joins its stored node as a new
 //!   *experience* (its 3D points moved into the node's frame), so the next drive tries both;
 //!   at most `max_experiences` per node, the oldest dropped first;
-//! - **a section that failed twice running** (rate below `fail_rate` on this drive and on the
-//!   one before, as its statistics say): its older experiences are dropped and the drive's
-//!   alone describe it (re-mapped). A section that failed once (a parked bus) keeps its old
-//!   experiences beside the new ones;
+//! - **a section that failed**: a run of at least `min_failed_run` consecutive drive
+//!   fingerprints the map did not match touches it (a rebuilt block is ~130 m: six or seven
+//!   fingerprints; a parked bus hides one or two), or its rate is below `fail_rate`. Its
+//!   drive fingerprints are new experiences (above); it keeps its old ones the first time (a
+//!   parked bus must not throw a facade away); when it fails on two drives running
+//!   ([`SectionStats::failed_in_row`]) the old ones are dropped and the drive's alone
+//!   describe it (replaced);
 //! - **what is new**: drive nodes far from every stored node are added with their
 //!   fingerprints, their odometry edges, and an edge from the stored node nearest to where
 //!   the drive left the stored route.
@@ -40,6 +43,7 @@ pub struct DriveMatch {
 pub struct RefreshConfig {
     pub attach_radius_m: f64,
     pub fail_rate: f64,
+    pub min_failed_run: usize,
     /// A section's rate needs this many queried fingerprints.
     pub min_queries: usize,
     pub max_experiences: usize,
@@ -50,6 +54,7 @@ impl Default for RefreshConfig {
         Self {
             attach_radius_m: 15.0,
             fail_rate: 0.5,
+            min_failed_run: 3,
             min_queries: 2,
             max_experiences: 3,
         }
@@ -62,10 +67,14 @@ pub struct RefreshReport {
     pub queried: usize,
     pub matched: usize,
     pub sections_seen: usize,
-    /// Sections below the rate on this drive.
+    /// Each section seen: `[id, fingerprints queried, matched]`.
+    pub section_counts: Vec<[u32; 3]>,
+    /// Sections that failed on this drive (found changed): their drive fingerprints added.
     pub sections_failed: Vec<u32>,
     /// … and on the one before: their old experiences dropped.
-    pub sections_remapped: Vec<u32>,
+    pub sections_replaced: Vec<u32>,
+    /// Each failed section's extent on the map's plane, `[x_min, y_min, x_max, y_max]`, metres.
+    pub failed_extents_m: Vec<[f64; 4]>,
     pub experiences_added: usize,
     pub experiences_dropped: usize,
     pub nodes_added: usize,
@@ -122,21 +131,40 @@ pub fn refresh_with(
     }
     let previous: HashMap<SectionId, SectionStats> =
         old.sections.iter().map(|s| (s.id, s.clone())).collect();
+    // Runs of consecutive unmatched queries, in drive order.
+    let mut in_run: BTreeSet<SectionId> = BTreeSet::new();
+    let mut ordered: Vec<&DriveMatch> = matches.iter().collect();
+    ordered.sort_by_key(|m| m.live_node);
+    for run in ordered.split(|m| m.stored.is_some()) {
+        if run.len() < cfg.min_failed_run {
+            continue;
+        }
+        for m in run {
+            if let Some(Some(k)) = belongs.get(&m.live_node) {
+                in_run.insert(old.nodes[*k].section);
+            }
+        }
+    }
     let mut failed = BTreeSet::new();
     let mut remapped = BTreeSet::new();
     for (id, &(queried, matched)) in &per_section {
         report.sections_seen += 1;
+        report
+            .section_counts
+            .push([id.0, queried as u32, matched as u32]);
         let rate = matched as f64 / queried.max(1) as f64;
         let Some(stats) = map.sections.iter_mut().find(|s| s.id == *id) else {
             continue;
         };
-        let was_failing =
-            previous.get(id).is_some_and(|p| f64::from(p.match_rate) < cfg.fail_rate);
-        if queried >= cfg.min_queries && rate < cfg.fail_rate {
+        let was_failing = previous.get(id).is_some_and(|p| p.failed_in_row > 0);
+        if in_run.contains(id) || (queried >= cfg.min_queries && rate < cfg.fail_rate) {
             failed.insert(*id);
+            stats.failed_in_row += 1;
             if was_failing {
                 remapped.insert(*id);
             }
+        } else {
+            stats.failed_in_row = 0;
         }
         stats.last_seen_unix_ms = now_unix_ms;
         stats.match_rate = rate as f32;
@@ -201,7 +229,23 @@ pub fn refresh_with(
         .retain(|f| !dropped.contains(&(f.node.0, f.experience.0)));
     report.experiences_dropped = before - map.fingerprints.len();
     report.sections_failed = failed.iter().map(|s| s.0).collect();
-    report.sections_remapped = remapped.iter().map(|s| s.0).collect();
+    report.sections_replaced = remapped.iter().map(|s| s.0).collect();
+    report.failed_extents_m = failed
+        .iter()
+        .map(|id| {
+            old.nodes
+                .iter()
+                .filter(|n| n.section == *id)
+                .fold([f64::MAX, f64::MAX, f64::MIN, f64::MIN], |b, n| {
+                    [
+                        b[0].min(n.pose.x_m),
+                        b[1].min(n.pose.y_m),
+                        b[2].max(n.pose.x_m),
+                        b[3].max(n.pose.y_m),
+                    ]
+                })
+        })
+        .collect();
     add_new_places(&mut map, drive, &belongs, now_unix_ms, &mut report);
     map.validate()?;
     Ok((map, report))
@@ -279,6 +323,7 @@ fn add_new_places(
                         last_seen_unix_ms: now_unix_ms,
                         match_rate: 1.0,
                         drives_seen: 1,
+                        failed_in_row: 0,
                     });
                 }
                 let mut node = n.clone();

@@ -195,6 +195,18 @@ impl Store {
         self.put(map, &encoded, HeadReason::Save)
     }
 
+    /// Saves a drive's checkpoint `map` as the new head, deleting its previous checkpoint
+    /// `replaces` (same route) in the same transaction: a long drive saved every few km
+    /// keeps one version of it, and its parent among the kept ones.
+    pub fn save_checkpoint(
+        &mut self,
+        map: &RouteMap,
+        replaces: Option<&crate::maps::format::VersionId>,
+    ) -> Result<SaveOutcome, StoreError> {
+        let encoded = codec::encode(map)?;
+        self.put_replacing(map, &encoded, HeadReason::Save, replaces)
+    }
+
     /// Saves `map` whose file `encoded` already is (`encoded` must be [`codec::encode`]`(map)`).
     pub(crate) fn save_encoded(
         &mut self,

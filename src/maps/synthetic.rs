@@ -278,6 +278,7 @@ pub fn route_map(p: &SynthParams) -> RouteMap {
             last_seen_unix_ms: p.created_unix_ms,
             match_rate: rng.range(0.6, 1.0) as f32,
             drives_seen: 1,
+                failed_in_row: 0,
         })
         .collect();
     let ms = p.created_unix_ms.max(0) as u64;

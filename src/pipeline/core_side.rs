@@ -33,6 +33,9 @@ pub struct Snapshot {
     pub last_cycle: Option<SnapshotFix>,
     /// Seconds since the last usable fix, while GPS is lost.
     pub outage_s: Option<f64>,
+    /// A stored route map carries the estimate (its constraints within the last tens of
+    /// metres, no fix fused).
+    pub map: bool,
     pub landmarks: usize,
     pub frame_ms: f64,
     pub frames: u64,
@@ -75,6 +78,7 @@ impl CoreSide {
         if let Some(n) = self.vision.as_ref().and_then(|v| v.news.take()) {
             if let Some(e) = &n.estimate {
                 self.snapshot.landmarks = e.landmarks;
+                self.snapshot.map = e.map && !e.gps_fused;
                 self.snapshot.frame_ms = e.frame_ms;
             }
             core.on_frame(n.t, n.estimate, now);

@@ -36,8 +36,12 @@ pub enum GraphPacing {
 /// Frames the replay's worker may lag (≈ 0.3 s at 30 fps: a SIFT fingerprint's time).
 pub const REPLAY_LAG_FRAMES: usize = 10;
 
+/// Work done on the worker with its graph (the daemon's route map checkpoints).
+pub type GraphTask = Box<dyn FnOnce(&Topo) + Send>;
+
 enum Message {
     Job(GraphJob),
+    Task(GraphTask),
     /// End of a frame's jobs (lockstep).
     Mark,
 }
@@ -80,6 +84,7 @@ impl GraphWorker {
                             let _ = reply_tx.send(Reply::News(news));
                         }
                     }
+                    Ok(Message::Task(task)) => task(&topo),
                     Ok(Message::Mark) => {
                         if let Some(news) = topo.idle_step() {
                             let _ = reply_tx.send(Reply::News(news));
@@ -123,6 +128,12 @@ impl GraphWorker {
                 self.marks_pending += 1;
             }
         }
+    }
+
+    /// Runs `task` on the worker with its graph, after the jobs queued; `false` (dropped)
+    /// when the queue is full.
+    pub fn run_task(&mut self, task: GraphTask) -> bool {
+        self.jobs.try_send(Message::Task(task)).is_ok()
     }
 
     /// The news for the next frame. Free: what has arrived (never waits). Lockstep: waits

@@ -16,6 +16,8 @@ use crate::nmea::GpsFix;
 use crate::slam::{Estimator, EstimatorConfig, EstimatorStats};
 use crate::time::Timestamp;
 use crate::vision::GrayImage;
+use super::route::{drive_matches, georef_of, learn_map, LearnPlan, MapSaver, RouteSession, SaveJob};
+use crate::maps::refresh::DriveMatch;
 use nalgebra::Vector2;
 
 /// Receiver UTC → monotonic time (see the module doc).
@@ -52,6 +54,16 @@ pub struct LiveSlamStats {
     pub sift_dropped: usize,
 }
 
+/// A route map learnt live: its plan, its saver, when the next checkpoint is due, and which
+/// live fingerprints the stored map matched.
+struct LiveRoute {
+    plan: LearnPlan,
+    saver: MapSaver,
+    every_m: f64,
+    next_at_m: f64,
+    matches: Vec<DriveMatch>,
+}
+
 /// The estimator, live: its graph on the worker, its times on the pipeline's clock.
 pub struct LiveSlam {
     estimator: Estimator,
@@ -59,6 +71,7 @@ pub struct LiveSlam {
     clock: FixClock,
     t0: Timestamp,
     speed: f64,
+    learning: Option<LiveRoute>,
 }
 
 impl LiveSlam {
@@ -71,16 +84,81 @@ impl LiveSlam {
         dashboard_rows: u32,
         t0: Timestamp,
         speed: f64,
+        route: Option<RouteSession>,
     ) -> Result<Self, PipelineError> {
-        let (estimator, topo) = Estimator::new(rig, cfg, dashboard_rows)?;
-        let topo = topo.ok_or(PipelineError::NoHighLevel)?;
+        let mut cfg = cfg.clone();
+        if let Some(r) = &route {
+            r.configure(&mut cfg);
+        }
+        let (mut estimator, topo) = Estimator::new(rig, &cfg, dashboard_rows)?;
+        let mut topo = topo.ok_or(PipelineError::NoHighLevel)?;
+        let mut learning = None;
+        if let Some(r) = route {
+            r.attach(&mut estimator, Some(&mut topo))
+                .map_err(|e| PipelineError::Route(format!("{e:#}")))?;
+            if r.learn {
+                let every_m = r.save_every_km * 1e3;
+                let plan = r.plan();
+                let saver = r
+                    .into_saver()
+                    .map_err(|e| PipelineError::Route(format!("{e:#}")))?;
+                learning = Some(LiveRoute {
+                    plan,
+                    saver,
+                    every_m,
+                    next_at_m: every_m,
+                    matches: Vec::new(),
+                });
+            }
+        }
         Ok(Self {
             estimator,
             worker: GraphWorker::spawn(topo, GraphPacing::Free)?,
             clock: FixClock::default(),
             t0,
             speed,
+            learning,
         })
+    }
+
+    /// A checkpoint of the learnt map when `every_m` more were driven: the frame side copied,
+    /// the map made on the graph worker, saved by the saver (the frame loop only copies).
+    fn checkpoint(&mut self) {
+        let Some(l) = self.learning.as_mut() else {
+            return;
+        };
+        let Some(front) = self.estimator.high_level() else {
+            return;
+        };
+        if front.travelled_m() < l.next_at_m {
+            return;
+        }
+        let Some(georef) = georef_of(&self.estimator) else {
+            return;
+        };
+        let Some(tx) = l.saver.sender() else {
+            return;
+        };
+        l.next_at_m = front.travelled_m() + l.every_m;
+        let (front, plan, matches) = (front.clone(), l.plan.clone(), l.matches.clone());
+        let task = Box::new(move |topo: &crate::slam::highlevel::topo::Topo| {
+            let started = std::time::Instant::now();
+            match learn_map(&plan, &front, topo, Some(georef), &matches) {
+                Ok((map, refresh)) => {
+                    let make_ms = started.elapsed().as_secs_f64() * 1e3;
+                    // Full: the previous checkpoint is still being saved; the next one comes.
+                    let _ = tx.try_send(SaveJob {
+                        map,
+                        refresh,
+                        make_ms,
+                    });
+                }
+                Err(e) => tracing::warn!("route map checkpoint: {e:#}"),
+            }
+        });
+        if !self.worker.run_task(task) {
+            tracing::warn!("route map checkpoint skipped: the graph worker is behind");
+        }
     }
 
     fn t_s(&self, t: Timestamp) -> f64 {
@@ -104,6 +182,11 @@ impl LiveSlam {
         right: &GrayImage,
     ) -> Option<Estimate> {
         for news in self.worker.news() {
+            if let (Some(l), crate::slam::highlevel::topo::GraphNews::Sift(o)) =
+                (self.learning.as_mut(), &news)
+            {
+                l.matches.extend(drive_matches([o]));
+            }
             self.estimator.on_graph_news(news);
         }
         let r = self.estimator.step(left, right, self.t_s(t));
@@ -118,6 +201,7 @@ impl LiveSlam {
             );
         }
         self.worker.send(r.jobs);
+        self.checkpoint();
         let p = r.placement?;
         let e = &r.local;
         let scale = self.estimator.odometry_scale();
@@ -132,6 +216,7 @@ impl LiveSlam {
             velocity_en_mps: (v.x, v.y),
             sigma_en_m: p.sigma_en_m,
             gps_fused: p.gps_fused,
+            map: p.map,
             landmarks: e.landmarks.len(),
             frame_ms: e.times.total_ms,
             lost: e.lost,
@@ -149,9 +234,32 @@ impl LiveSlam {
     /// Lets the graph worker finish; the final counters.
     pub fn finish(mut self) -> Result<LiveSlamStats, PipelineError> {
         let sift_dropped = self.worker.sift_dropped;
-        let (_, news) = self.worker.finish()?;
+        let (topo, news) = self.worker.finish()?;
         for n in news {
+            if let (Some(l), crate::slam::highlevel::topo::GraphNews::Sift(o)) =
+                (self.learning.as_mut(), &n)
+            {
+                l.matches.extend(drive_matches([o]));
+            }
             self.estimator.on_graph_news(n);
+        }
+        if let Some(l) = self.learning.take() {
+            let started = std::time::Instant::now();
+            let georef = georef_of(&self.estimator);
+            let job = self.estimator.high_level().and_then(|front| {
+                match learn_map(&l.plan, front, &topo, georef, &l.matches) {
+                    Ok((map, refresh)) => Some(SaveJob {
+                        map,
+                        refresh,
+                        make_ms: started.elapsed().as_secs_f64() * 1e3,
+                    }),
+                    Err(e) => {
+                        tracing::warn!("route {:?} not learnt: {e:#}", l.plan.name);
+                        None
+                    }
+                }
+            });
+            l.saver.finish(job);
         }
         Ok(LiveSlamStats {
             estimator: self.estimator.stats(),

@@ -34,6 +34,8 @@ pub struct CameraInput {
     pub name: String,
     /// The daemon's `[slam]` and `[fusion]`.
     pub estimator: crate::slam::EstimatorConfig,
+    /// The stored route map driven or learnt.
+    pub route: Option<super::route::RouteSession>,
 }
 
 /// What the SLAM thread says of its latest frame.
@@ -93,7 +95,7 @@ pub struct VisionStage {
 
 impl VisionStage {
     /// Starts capture and SLAM; dataset time 0 of the camera is the SLAM's time origin.
-    pub fn spawn(input: CameraInput) -> Result<Self, PipelineError> {
+    pub fn spawn(mut input: CameraInput) -> Result<Self, PipelineError> {
         let rig = *input.source.rig();
         let dashboard_rows = input.source.dashboard_rows();
         let stop = Arc::new(AtomicBool::new(false));
@@ -117,6 +119,7 @@ impl VisionStage {
             dashboard_rows,
             pacing.start_t,
             pacing.speed,
+            input.route.take(),
         )?;
         let slam_thread = std::thread::Builder::new()
             .name("navgate-slam".into())

@@ -17,7 +17,6 @@ mod graph;
 mod progress;
 mod rows;
 
-use super::route::RouteSession;
 use super::ReplayArgs;
 use crate::config::Config;
 use crate::drive::TrajectoryRow;
@@ -41,7 +40,7 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let (config, mut cfg) = estimator_config(&args, loops, gps_on)?;
-    let mut route = RouteSession::open(&args.route, &config)?;
+    let mut route = args.route.open(&config)?;
     if let Some(r) = &route {
         r.check_learn(gps_on)?;
         r.configure(&mut cfg);

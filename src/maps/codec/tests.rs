@@ -113,11 +113,11 @@ fn foreign_files_and_other_versions_are_refused_by_name() {
     assert!(matches!(err, CodecError::Magic { .. }), "{err}");
     assert!(err.to_string().contains("\"SQLite f\""), "{err}");
     let mut b = encode(&small(3)).expect("valid").bytes;
-    b[8..10].copy_from_slice(&2u16.to_le_bytes());
+    b[8..10].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
     assert_eq!(
         decode(&b),
         Err(CodecError::Version {
-            found: 2,
+            found: FORMAT_VERSION + 1,
             supported: FORMAT_VERSION
         })
     );

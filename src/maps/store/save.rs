@@ -15,6 +15,18 @@ impl Store {
         encoded: &Encoded,
         reason: HeadReason,
     ) -> Result<SaveOutcome, StoreError> {
+        self.put_replacing(map, encoded, reason, None)
+    }
+
+    /// [`Store::put`], and in the same transaction the version `replaces` deleted (a drive's
+    /// earlier checkpoint: the drive's versions do not push its parent out of the kept ones).
+    pub(super) fn put_replacing(
+        &mut self,
+        map: &RouteMap,
+        encoded: &Encoded,
+        reason: HeadReason,
+        replaces: Option<&VersionId>,
+    ) -> Result<SaveOutcome, StoreError> {
         let route_id = map.route_id.to_string();
         let version_id = map.version_id.to_string();
         let sha = encoded.sha256_hex();
@@ -107,7 +119,19 @@ impl Store {
             )
             .map_err(at)?;
             set_head(&tx, &route_id, &version_id, reason, now).map_err(at)?;
-            let pruned = prune(&tx, &route_id, self.keep_versions).map_err(at)?;
+            let mut pruned = Vec::new();
+            if let Some(old) = replaces.map(VersionId::to_string).filter(|v| *v != version_id) {
+                let n = tx
+                    .execute(
+                        "DELETE FROM versions WHERE version_id = ?1 AND route_id = ?2",
+                        [&old, &route_id],
+                    )
+                    .map_err(at)?;
+                if n > 0 {
+                    pruned.push(old);
+                }
+            }
+            pruned.extend(prune(&tx, &route_id, self.keep_versions).map_err(at)?);
             let version = read::version_info(&tx, &version_id).map_err(at)?;
             Ok(SaveOutcome {
                 version,

@@ -14,7 +14,9 @@
 //!   second is taken (a re-localisation) — once no constraint was taken for
 //!   `relocalise_after_m`: while the map holds the estimate, a tunnel's repeating lamps or a
 //!   look-alike facade never move it. Without a constraint for `global_after_m`, the queries
-//!   go over the whole route again and their matches are taken the same way. Besides, while the last constraint is within
+//!   go over the whole route again and their matches are taken the same way. Before the
+//!   first constraint, two agreeing matches that the fixes' placement refuses re-place the
+//!   world frame by the map (a multipath jump among the first fixes tilts their fit). Besides, while the last constraint is within
 //!   `relative_within_m`, the match must agree with it through the live odometry between the
 //!   two nodes, `map_from_p ∘ (world_from_p)⁻¹ ∘ world_from_q`, within `relative_m +
 //!   relative_fraction·s` and `relative_deg + relative_deg_per_m·s`: the odometry over tens
@@ -155,10 +157,13 @@ const MAX_CANDIDATES: usize = 8;
 /// Match events kept (the oldest dropped beyond).
 pub const MAX_EVENTS: usize = 4096;
 
-/// A match not taken: live node, stored node, implied `map_from_world`, path length.
+/// A match not taken: live node, stored node, the live node on the map's plane, implied
+/// `map_from_world`, path length.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Candidate {
+    live_node: usize,
     stored_node: u32,
+    map_from_live: Pose2,
     map_from_world: Pose2,
     travelled_m: f64,
 }
@@ -197,11 +202,19 @@ impl Route {
     }
 
     /// Whether candidate `a` confirms `b` (another view of another stored node, at least
-    /// `confirm_separation_m` of travel apart) with `map_from_world` within the tolerances.
-    fn agrees(&self, a: &Candidate, b: &Candidate) -> bool {
+    /// `confirm_separation_m` of travel apart): `b`'s place predicted from `a`'s through
+    /// the live odometry between them, `map_from_a ∘ (world_from_a)⁻¹ ∘ world_from_b`, within
+    /// the tolerances of `b`'s (the two implied `map_from_world` would differ by the lever
+    /// arm of any heading error from the world origin, hundreds of metres away).
+    fn agrees(&self, a: &Candidate, b: &Candidate, world_from_node: &[Pose2]) -> bool {
         let s = (b.travelled_m - a.travelled_m).abs();
         let tol = self.cfg.confirm_m + self.cfg.confirm_fraction * s;
-        let (x, y) = (&a.map_from_world, &b.map_from_world);
+        let (Some(wa), Some(wb)) = (world_from_node.get(a.live_node), world_from_node.get(b.live_node))
+        else {
+            return false;
+        };
+        let x = a.map_from_live.compose(&wa.between(wb));
+        let y = &b.map_from_live;
         s >= self.cfg.confirm_separation_m
             && a.stored_node != b.stored_node
             && (x.translation() - y.translation()).norm() <= tol
@@ -255,8 +268,10 @@ impl Route {
     }
 
     /// Whether a recent match not taken agrees with `implied` (module doc).
-    fn confirms(&self, b: &Candidate) -> bool {
-        self.candidates.iter().any(|a| self.agrees(a, b))
+    fn confirms(&self, b: &Candidate, world_from_node: &[Pose2]) -> bool {
+        self.candidates
+            .iter()
+            .any(|a| self.agrees(a, b, world_from_node))
     }
 
     /// Keeps a match not taken among the recent ones (those within `relative_within_m` of
@@ -301,6 +316,8 @@ impl Estimator {
         route.stats.matched += 1;
         let implied = m.map_from_live.compose(&world_q.inverse());
         let candidate = Candidate {
+            live_node: q,
+            map_from_live: m.map_from_live,
             stored_node: m.node,
             map_from_world: implied,
             travelled_m: travelled_q,
@@ -318,7 +335,7 @@ impl Estimator {
         };
         let enu_from_world = match fusion.enu_from_world() {
             None => {
-                if !route.confirms(&candidate) {
+                if !route.confirms(&candidate, high.front.world_from_node()) {
                     route.remember(candidate);
                     route.stats.unconfirmed += 1;
                     event.outcome = MatchOutcome::Unconfirmed;
@@ -363,17 +380,27 @@ impl Estimator {
                     let stale = route
                         .last_constraint_m
                         .is_none_or(|l| travelled_q - l > route.cfg.relocalise_after_m);
-                    if stale && route.confirms(&candidate) {
+                    if route.stats.constraints == 0 && route.confirms(&candidate, high.front.world_from_node()) {
+                        // The fixes placed the frame; the map's first confirmed view says
+                        // otherwise: the map wins (module doc).
+                        fusion.realign_from_map(implied, t_s);
+                        event.outcome = MatchOutcome::Placed;
+                        route.stats.placed_at_s = Some(t_s);
+                        route.stats.placed_after_m = Some(now_m);
+                        implied
+                    } else if stale && route.confirms(&candidate, high.front.world_from_node()) {
                         route.stats.relocalised += 1;
                         event.outcome = MatchOutcome::Relocalised;
+                        t
                     } else {
                         route.remember(candidate);
                         event.outcome = MatchOutcome::Refused;
                         route.event(event);
                         return;
                     }
+                } else {
+                    t
                 }
-                t
             }
         };
         route.candidates.clear();

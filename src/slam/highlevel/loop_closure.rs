@@ -26,6 +26,13 @@ pub struct LoopConfig {
     pub drift_radius_fraction: f64,
     /// Fingerprints taken in the last this many metres of travel are not candidates.
     pub exclude_recent_m: f64,
+    /// Below this path between the two fingerprints, only the drift radius
+    /// (`max(min_search_radius_m, drift_radius_fraction·s)`) bounds the region, not the 3σ
+    /// of the global uncertainty: that is the absolute uncertainty from node 0, most of it
+    /// common to both, while the chain between them is known to the drift. On `bus-line`
+    /// without GPS a look-alike facade 80 m back along the chain closed a false loop inside
+    /// the 3σ region of a node 1.3 km from the start.
+    pub chain_trust_m: f64,
     /// Lowe's ratio test of the descriptor matches.
     pub match_ratio: f32,
     /// Score weights and saturation (thesis: `m1 = 2/3, m2 = 1/3, m3 = 40`).
@@ -67,6 +74,7 @@ impl Default for LoopConfig {
             min_search_radius_m: 15.0,
             drift_radius_fraction: 0.08,
             exclude_recent_m: 60.0,
+            chain_trust_m: 300.0,
             match_ratio: 0.8,
             m1: 2.0 / 3.0,
             m2: 1.0 / 3.0,

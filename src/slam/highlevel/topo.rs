@@ -323,8 +323,15 @@ impl Topo {
                 self.unanchored_m(self.travelled_m[q.node])
                     + self.unanchored_m(self.travelled_m[c.node]),
             );
-            if between < cfg.exclude_recent_m
-                || !in_search_region(&here, &cov_xy, &there, drifting, &cfg)
+            let region = if between < cfg.chain_trust_m {
+                (there - here).norm()
+                    <= cfg
+                        .min_search_radius_m
+                        .max(cfg.drift_radius_fraction * drifting)
+            } else {
+                in_search_region(&here, &cov_xy, &there, drifting, &cfg)
+            };
+            if between < cfg.exclude_recent_m || !region
             {
                 continue;
             }

@@ -18,6 +18,15 @@ impl GpsFusion {
         true
     }
 
+    /// Re-places the world frame by a route map (its first confirmed matches disagree with
+    /// the fixes' alignment: a multipath jump among the first fixes tilts the fit, the map's
+    /// fingerprints do not). The anchors already in the graph keep their old placement; MLR
+    /// weighs them against the map's from here on.
+    pub fn realign_from_map(&mut self, enu_from_world: Pose2, t_s: f64) {
+        self.enu_from_world = Some(enu_from_world);
+        self.stats.aligned_at_s = Some(t_s);
+    }
+
     /// A map constraint on a node `travelled_since_m` behind the current one, with covariance
     /// `C` (world frame): the current node's covariance becomes `C` grown by the odometry's
     /// floor over that path, `C + diag((f·d)², (f·d)², (f_ψ·d)²)` (the same floor
