@@ -140,6 +140,7 @@ fn main() {
             pacing,
             name: "simulator city-loop".into(),
             estimator: navgate::slam::EstimatorConfig::default(),
+            route: None,
         });
     }
     let stop = shutdown.clone();

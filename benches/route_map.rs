@@ -13,6 +13,7 @@
 //!
 //! Run: `cargo bench --bench route_map` (`ROUTE_MAP_KM=20` for another length).
 
+use nalgebra::{Matrix2, Vector2, Vector3};
 use navgate::maps::store::{Store, StoreOptions};
 use navgate::maps::synthetic::{route_map, SynthParams};
 use navgate::rng::SplitMix64;
@@ -23,7 +24,6 @@ use navgate::slam::highlevel::loop_closure::LoopConfig;
 use navgate::slam::relocal::RelocConfig;
 use navgate::slam::{Estimator, EstimatorConfig};
 use navgate::vision::sift::SiftFeature;
-use nalgebra::{Matrix2, Vector2, Vector3};
 use std::path::PathBuf;
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -52,7 +52,8 @@ fn rss_kb() -> u64 {
 }
 
 fn dataset() -> PathBuf {
-    let out = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/bench-data/city-loop-40s-320x240");
+    let out =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/bench-data/city-loop-40s-320x240");
     if !out.join("dataset.toml").is_file() {
         eprintln!("rendering {} ...", out.display());
         let status = Command::new(env!("CARGO_BIN_EXE_navgate"))
@@ -110,7 +111,8 @@ fn main() {
     let mut save_ms = Vec::new();
     for k in 0..5 {
         let mut m = map.clone();
-        m.version_id = navgate::maps::format::VersionId::from_parts(1_800_000_000_000 + k, [k as u8; 10]);
+        m.version_id =
+            navgate::maps::format::VersionId::from_parts(1_800_000_000_000 + k, [k as u8; 10]);
         if k > 0 {
             m.parents = vec![map.version_id];
         }
@@ -142,8 +144,7 @@ fn main() {
             .iter()
             .enumerate()
             .map(|(k, kp)| {
-                let mut d = [0u8; 128];
-                d.copy_from_slice(f.descriptor(k).expect("descriptor"));
+                let mut d = f.descriptor(k).expect("descriptor");
                 for v in &mut d {
                     *v = (i32::from(*v) + (rng.uniform() * 13.0) as i32 - 6).clamp(0, 255) as u8;
                 }
@@ -164,7 +165,15 @@ fn main() {
             .collect();
         let node = stored.nodes.iter().find(|n| n.id == f.node).expect("node");
         let at = Vector2::new(node.pose.x_m + 5.0, node.pose.y_m);
-        let (_, q) = localiser.query(&features, &points, Some((at, Matrix2::identity() * 4.0)), &loops, 320.0, 200.0, 0.3);
+        let (_, q) = localiser.query(
+            &features,
+            &points,
+            Some((at, Matrix2::identity() * 4.0)),
+            &loops,
+            320.0,
+            200.0,
+            0.3,
+        );
         near_ms.push(q.ms);
         let (_, q) = localiser.query(&features, &points, None, &loops, 320.0, 200.0, 0.3);
         global_ms.push(q.ms);
@@ -176,7 +185,10 @@ fn main() {
         bytes / 1024,
         bytes as f64 / 1024.0 / km
     );
-    println!("load  {:8.1} ms median (read, decode, validate, index)", median(&mut load_ms.clone()));
+    println!(
+        "load  {:8.1} ms median (read, decode, validate, index)",
+        median(&mut load_ms.clone())
+    );
     println!(
         "query {:8.2} ms median, {:.2} max near a position; {:.2} median, {:.2} max over the whole route",
         median(&mut near_ms.clone()),

@@ -14,7 +14,7 @@
 
 use anyhow::{bail, Context, Result};
 use navgate::maps::codec::{decode, encode};
-use navgate::maps::format::{QuantPatch, DESCRIPTOR_LEN};
+use navgate::maps::format::{pack_descriptor, QuantPatch, DESCRIPTOR_BYTES, DESCRIPTOR_LEN};
 use navgate::maps::synthetic::{route_map, SynthParams};
 use navgate::maps::RouteMap;
 use navgate::sensors::dataset::read_gray_png;
@@ -61,8 +61,8 @@ fn real_content(dir: &Path, patch_size: u32) -> Result<RealContent> {
 fn with_real(map: &mut RouteMap, real: &RealContent) {
     let mut d = real.0.iter().cycle();
     for f in &mut map.fingerprints {
-        for chunk in f.descriptors.chunks_mut(DESCRIPTOR_LEN) {
-            chunk.copy_from_slice(d.next().expect("cycled"));
+        for chunk in f.descriptors.chunks_mut(DESCRIPTOR_BYTES) {
+            chunk.copy_from_slice(&pack_descriptor(d.next().expect("cycled")));
         }
     }
     let mut p = real.1.iter().cycle();

@@ -25,6 +25,11 @@ pub struct RouteArgs {
 impl RouteArgs {
     /// The session these flags and the config ask for.
     pub fn open(&self, cfg: &Config) -> anyhow::Result<Option<RouteSession>> {
-        RouteSession::open(self.route.as_deref(), self.learn, self.maps_store.as_deref(), cfg)
+        RouteSession::open(
+            self.route.as_deref(),
+            self.learn,
+            self.maps_store.as_deref(),
+            cfg,
+        )
     }
 }

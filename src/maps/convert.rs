@@ -18,9 +18,9 @@
 //! fingerprint's images were taken (all get `created_unix_ms`).
 
 use super::format::{
-    Edge, EdgeKind, ExperienceId, GpsAnchor, Landmark, LandmarkId, MapPose, Node, NodeId, Origin,
-    PoseCovariance, RouteId, RouteMap, SectionId, SectionStats, SiftFingerprint, SiftKeypoint,
-    Submap, VersionId, FORMAT_VERSION,
+    pack_descriptor, Edge, EdgeKind, ExperienceId, GpsAnchor, Landmark, LandmarkId, MapPose, Node,
+    NodeId, Origin, PoseCovariance, RouteId, RouteMap, SectionId, SectionStats, SiftFingerprint,
+    SiftKeypoint, Submap, VersionId, FORMAT_VERSION,
 };
 use super::validate::ValidateError;
 use crate::slam::graph::Pose2;
@@ -143,7 +143,11 @@ impl RouteMap {
                         point_m: [x.x as f32, x.y as f32, x.z as f32],
                     })
                     .collect(),
-                descriptors: p.features.iter().flat_map(|f| f.descriptor).collect(),
+                descriptors: p
+                    .features
+                    .iter()
+                    .flat_map(|f| pack_descriptor(&f.descriptor))
+                    .collect(),
             })
             .collect();
         let mut next_id = 0u32;

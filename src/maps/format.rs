@@ -17,8 +17,8 @@ mod quant;
 
 pub use ids::{ExperienceId, IdError, LandmarkId, NodeId, RouteId, SectionId, VersionId};
 pub use quant::{
-    bf16_from_f32, f32_from_bf16, LandmarkCovariance, PoseCovariance, QuantError, QuantPatch,
-    PATCH_LEVELS,
+    bf16_from_f32, f32_from_bf16, pack_descriptor, unpack_descriptor, LandmarkCovariance,
+    PoseCovariance, QuantError, QuantPatch, DESCRIPTOR_CODE_MAX, PATCH_LEVELS,
 };
 
 use crate::camera::StereoRig;
@@ -30,13 +30,17 @@ use serde::{Deserialize, Serialize};
 ///
 /// - 1: the first (Step 10's store).
 /// - 2: [`SectionStats::failed_in_row`] (the refresh's rule for a section that failed on
-///   two drives running). Version 1 was never written by a released navgate: no reader is
+///   two drives running); descriptors as 4-bit codes ([`pack_descriptor`], 64 bytes per
+///   keypoint instead of 128: the map's largest part). Version 1 was never written by a released navgate: no reader is
 ///   kept.
 pub const FORMAT_VERSION: u16 = 2;
 
 /// Bytes of one SIFT descriptor (128 bins, quantised to `u8` as OpenCV:
 /// `min(255, round(512·d))` of the clipped unit descriptor, see [`crate::vision::sift`]).
 pub const DESCRIPTOR_LEN: usize = 128;
+
+/// Stored bytes of one descriptor: two 4-bit codes per byte ([`pack_descriptor`]).
+pub const DESCRIPTOR_BYTES: usize = 64;
 
 /// A planar pose `(x, y, θ)`: metres, radians (see the module doc for the frame).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -135,16 +139,17 @@ pub struct SiftFingerprint {
     /// When its images were taken, Unix ms (0 when unknown).
     pub captured_unix_ms: i64,
     pub keypoints: Vec<SiftKeypoint>,
-    /// [`DESCRIPTOR_LEN`] bytes per keypoint, in the keypoints' order (one block, not one
+    /// [`DESCRIPTOR_BYTES`] bytes per keypoint ([`pack_descriptor`]), in the keypoints' order (one block, not one
     /// array per keypoint: deflate then sees the bins' statistics across keypoints).
     pub descriptors: Vec<u8>,
 }
 
 impl SiftFingerprint {
     /// Keypoint `k`'s descriptor (`None` past the end).
-    pub fn descriptor(&self, k: usize) -> Option<&[u8]> {
+    pub fn descriptor(&self, k: usize) -> Option<[u8; DESCRIPTOR_LEN]> {
         self.descriptors
-            .get(k * DESCRIPTOR_LEN..(k + 1) * DESCRIPTOR_LEN)
+            .get(k * DESCRIPTOR_BYTES..(k + 1) * DESCRIPTOR_BYTES)
+            .map(unpack_descriptor)
     }
 }
 

@@ -3,7 +3,7 @@
 //! experience a print of its node's place, keypoints back as SIFT features (the response,
 //! which the map does not keep, as 0: matching does not use it).
 
-use super::format::{RouteMap, DESCRIPTOR_LEN};
+use super::format::RouteMap;
 use crate::slam::graph::Pose2;
 use crate::slam::relocal::{Localiser, MapPlace, MapPrint, RelocConfig};
 use crate::vision::sift::SiftFeature;
@@ -23,8 +23,12 @@ impl RouteMap {
                 travelled_m: n.travelled_m,
             })
             .collect();
-        let place_of: HashMap<u32, usize> =
-            self.nodes.iter().enumerate().map(|(k, n)| (n.id.0, k)).collect();
+        let place_of: HashMap<u32, usize> = self
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(k, n)| (n.id.0, k))
+            .collect();
         let prints = self
             .fingerprints
             .iter()
@@ -35,8 +39,7 @@ impl RouteMap {
                     .iter()
                     .enumerate()
                     .filter_map(|(k, kp)| {
-                        let mut descriptor = [0u8; DESCRIPTOR_LEN];
-                        descriptor.copy_from_slice(f.descriptor(k)?);
+                        let descriptor = f.descriptor(k)?;
                         Some(SiftFeature {
                             px: Vector2::new(f64::from(kp.px[0]), f64::from(kp.px[1])),
                             scale_px: kp.scale_px,

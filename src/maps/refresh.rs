@@ -103,14 +103,22 @@ pub fn refresh_with(
     map.parents = vec![old.version_id];
     map.created_unix_ms = now_unix_ms;
     let mut report = RefreshReport::default();
-    let drive_pose: HashMap<u32, Pose2> =
-        drive.nodes.iter().map(|n| (n.id.0, Pose2::from(n.pose))).collect();
+    let drive_pose: HashMap<u32, Pose2> = drive
+        .nodes
+        .iter()
+        .map(|n| (n.id.0, Pose2::from(n.pose)))
+        .collect();
     // The stored node each drive node belongs to (nearest within the radius).
     let nearest = |p: &Pose2| -> Option<usize> {
         old.nodes
             .iter()
             .enumerate()
-            .map(|(k, n)| (k, (Pose2::from(n.pose).translation() - p.translation()).norm()))
+            .map(|(k, n)| {
+                (
+                    k,
+                    (Pose2::from(n.pose).translation() - p.translation()).norm(),
+                )
+            })
             .filter(|&(_, d)| d <= cfg.attach_radius_m)
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(k, _)| k)
@@ -194,7 +202,13 @@ pub fn refresh_with(
                 .max()
                 .unwrap_or(0),
         );
-        map.fingerprints.push(moved_print(f, node.id, experience, &node_from_drive, now_unix_ms));
+        map.fingerprints.push(moved_print(
+            f,
+            node.id,
+            experience,
+            &node_from_drive,
+            now_unix_ms,
+        ));
         added_by_node.entry(node.id.0).or_default().push(experience);
         report.experiences_added += 1;
     }
@@ -203,7 +217,9 @@ pub fn refresh_with(
         old.nodes.iter().map(|n| (n.id.0, n.section)).collect();
     let before = map.fingerprints.len();
     map.fingerprints.retain(|f| {
-        let in_remapped = section_of.get(&f.node.0).is_some_and(|s| remapped.contains(s));
+        let in_remapped = section_of
+            .get(&f.node.0)
+            .is_some_and(|s| remapped.contains(s));
         let added_now = added_by_node
             .get(&f.node.0)
             .is_some_and(|e| e.contains(&f.experience));
@@ -233,17 +249,17 @@ pub fn refresh_with(
     report.failed_extents_m = failed
         .iter()
         .map(|id| {
-            old.nodes
-                .iter()
-                .filter(|n| n.section == *id)
-                .fold([f64::MAX, f64::MAX, f64::MIN, f64::MIN], |b, n| {
+            old.nodes.iter().filter(|n| n.section == *id).fold(
+                [f64::MAX, f64::MAX, f64::MIN, f64::MIN],
+                |b, n| {
                     [
                         b[0].min(n.pose.x_m),
                         b[1].min(n.pose.y_m),
                         b[2].max(n.pose.x_m),
                         b[3].max(n.pose.y_m),
                     ]
-                })
+                },
+            )
         })
         .collect();
     add_new_places(&mut map, drive, &belongs, now_unix_ms, &mut report);
@@ -359,10 +375,7 @@ fn add_new_places(
     }
     for f in &drive.fingerprints {
         if let Some(&node) = renamed.get(&f.node.0) {
-            map.fingerprints.push(SiftFingerprint {
-                node,
-                ..f.clone()
-            });
+            map.fingerprints.push(SiftFingerprint { node, ..f.clone() });
         }
     }
     let mut next_landmark = map

@@ -16,9 +16,10 @@
 //! projected by the rig.
 
 use super::format::{
-    Edge, EdgeKind, ExperienceId, GpsAnchor, InitPose, Landmark, LandmarkCovariance, LandmarkId,
-    MapPose, Node, NodeId, Origin, PoseCovariance, QuantPatch, RouteId, RouteMap, SectionId,
-    SectionStats, SiftFingerprint, SiftKeypoint, Submap, VersionId, DESCRIPTOR_LEN, FORMAT_VERSION,
+    pack_descriptor, Edge, EdgeKind, ExperienceId, GpsAnchor, InitPose, Landmark,
+    LandmarkCovariance, LandmarkId, MapPose, Node, NodeId, Origin, PoseCovariance, QuantPatch,
+    RouteId, RouteMap, SectionId, SectionStats, SiftFingerprint, SiftKeypoint, Submap, VersionId,
+    DESCRIPTOR_BYTES, DESCRIPTOR_LEN, FORMAT_VERSION,
 };
 use crate::camera::StereoRig;
 use crate::rng::SplitMix64;
@@ -149,7 +150,7 @@ fn fingerprint(
     experience: u16,
 ) -> SiftFingerprint {
     let mut keypoints = Vec::with_capacity(p.keypoints);
-    let mut descriptors = Vec::with_capacity(p.keypoints * DESCRIPTOR_LEN);
+    let mut descriptors = Vec::with_capacity(p.keypoints * DESCRIPTOR_BYTES);
     for _ in 0..p.keypoints {
         let point = point_in_view(rng);
         let px = rig
@@ -164,7 +165,7 @@ fn fingerprint(
             octave,
             point_m: [point.x as f32, point.y as f32, point.z as f32],
         });
-        descriptors.extend_from_slice(&descriptor(rng));
+        descriptors.extend_from_slice(&pack_descriptor(&descriptor(rng)));
     }
     SiftFingerprint {
         node,
@@ -278,7 +279,7 @@ pub fn route_map(p: &SynthParams) -> RouteMap {
             last_seen_unix_ms: p.created_unix_ms,
             match_rate: rng.range(0.6, 1.0) as f32,
             drives_seen: 1,
-                failed_in_row: 0,
+            failed_in_row: 0,
         })
         .collect();
     let ms = p.created_unix_ms.max(0) as u64;

@@ -6,7 +6,7 @@
 
 use super::format::{
     f32_from_bf16, ExperienceId, NodeId, PoseCovariance, QuantPatch, RouteMap, SectionId,
-    DESCRIPTOR_LEN, FORMAT_VERSION,
+    DESCRIPTOR_BYTES, FORMAT_VERSION,
 };
 use crate::geo::Wgs84;
 use std::collections::HashSet;
@@ -299,7 +299,7 @@ impl RouteMap {
                 });
             }
             unique(&mut seen, (f.node, f.experience), name)?;
-            let expected = f.keypoints.len() * DESCRIPTOR_LEN;
+            let expected = f.keypoints.len() * DESCRIPTOR_BYTES;
             if f.descriptors.len() != expected {
                 return Err(ValidateError::Count {
                     what: name(),

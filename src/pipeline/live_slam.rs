@@ -9,15 +9,17 @@
 //! The tangent plane is the first usable fix's.
 
 use super::graph_worker::{GraphPacing, GraphWorker};
+use super::route::{
+    drive_matches, georef_of, learn_map, LearnPlan, MapSaver, RouteSession, SaveJob,
+};
 use super::PipelineError;
 use crate::camera::StereoRig;
 use crate::gateway::Estimate;
+use crate::maps::refresh::DriveMatch;
 use crate::nmea::GpsFix;
 use crate::slam::{Estimator, EstimatorConfig, EstimatorStats};
 use crate::time::Timestamp;
 use crate::vision::GrayImage;
-use super::route::{drive_matches, georef_of, learn_map, LearnPlan, MapSaver, RouteSession, SaveJob};
-use crate::maps::refresh::DriveMatch;
 use nalgebra::Vector2;
 
 /// Receiver UTC → monotonic time (see the module doc).

@@ -82,7 +82,7 @@ pub fn drive_matches<'a>(sift: impl IntoIterator<Item = &'a SiftOutcome>) -> Vec
         .filter(|o| o.map_query.is_some())
         .map(|o| DriveMatch {
             live_node: o.node.0,
-            stored: o.map_match.map(|m| (m.node, m.experience)),
+            stored: o.map_match.as_ref().map(|m| (m.node, m.experience)),
         })
         .collect()
 }

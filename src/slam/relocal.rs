@@ -158,7 +158,9 @@ impl Localiser {
         let mut with: Vec<usize> = self.prints.iter().map(|p| p.place).collect();
         with.sort_unstable();
         with.dedup();
-        with.into_iter().map(|k| self.places[k].map_from_node).collect()
+        with.into_iter()
+            .map(|k| self.places[k].map_from_node)
+            .collect()
     }
 
     pub fn config(&self) -> &RelocConfig {
@@ -232,7 +234,9 @@ impl Localiser {
             };
             report.best_inliers = report.best_inliers.max(fit.inliers.len());
             if fit.inliers.len() < min_inliers
-                || best.as_ref().is_some_and(|b| b.inliers >= fit.inliers.len())
+                || best
+                    .as_ref()
+                    .is_some_and(|b| b.inliers >= fit.inliers.len())
             {
                 continue;
             }

@@ -224,8 +224,9 @@ pub(super) fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
 /// `RUNDIR/map.csv`: every match of a live fingerprint in the stored route and what became
 /// of it.
 fn write_map_events(path: &std::path::Path, estimator: &Estimator) -> anyhow::Result<()> {
-    let mut csv =
-        String::from("t,live_node,stored_node,experience,inliers,global,innovation_m,nis,outcome\n");
+    let mut csv = String::from(
+        "t,live_node,stored_node,experience,inliers,global,innovation_m,nis,outcome\n",
+    );
     for e in estimator.map_events() {
         let outcome = serde_json::to_value(e.outcome)?;
         csv.push_str(&format!(

@@ -1,6 +1,7 @@
 use super::*;
 use crate::camera::testutil::thesis_rig;
 use crate::maps::codec::{decode, encode};
+use crate::maps::format::unpack_descriptor;
 use crate::slam::highlevel::fingerprint::FingerprintConfig;
 use crate::slam::highlevel::handover::Handover;
 use crate::slam::highlevel::loop_closure::LoopConfig;
@@ -126,7 +127,8 @@ fn the_live_high_level_becomes_a_valid_map() {
         assert_eq!(f.node.0, p.node.0);
         assert_eq!(f.keypoints.len(), p.features.len());
         assert!(!f.keypoints.is_empty());
-        assert_eq!(f.descriptor(0), Some(&p.features[0].descriptor[..]));
+        let coded = unpack_descriptor(&pack_descriptor(&p.features[0].descriptor));
+        assert_eq!(f.descriptor(0), Some(coded));
         assert_eq!(f.keypoints[0].point_m[2], p.points_m[0].z as f32);
     }
     // Every finished sub-map with its landmark, ids unique.

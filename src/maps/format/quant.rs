@@ -119,6 +119,35 @@ impl QuantPatch {
 
 /// `x` as bfloat16 (the high half of its `f32`), rounded to nearest, ties to even (a NaN
 /// stays a NaN; a value beyond bfloat16's range becomes ±∞).
+/// The largest descriptor component the 4-bit code spans (our SIFT's components are
+/// `min(255, round(512·d))` of a unit vector clipped at 0.2 and renormalised: ≤ ~150).
+pub const DESCRIPTOR_CODE_MAX: f64 = 160.0;
+
+/// One SIFT descriptor component as a 4-bit code, square-root spaced so that the small
+/// components (most of a descriptor) keep their resolution: `q = round(15·√(min(v, m)/m))`,
+/// `m` = [`DESCRIPTOR_CODE_MAX`]; two per byte, the first in the low nibble.
+pub fn pack_descriptor(d: &[u8; 128]) -> [u8; 64] {
+    let code = |v: u8| {
+        (15.0 * (f64::from(v).min(DESCRIPTOR_CODE_MAX) / DESCRIPTOR_CODE_MAX).sqrt()).round() as u8
+    };
+    let mut out = [0u8; 64];
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = code(d[2 * k]) | (code(d[2 * k + 1]) << 4);
+    }
+    out
+}
+
+/// The components back from their codes: `v = round(m·(q/15)²)`. `packed` must be 64 bytes.
+pub fn unpack_descriptor(packed: &[u8]) -> [u8; 128] {
+    let value = |q: u8| (DESCRIPTOR_CODE_MAX * (f64::from(q) / 15.0).powi(2)).round() as u8;
+    let mut out = [0u8; 128];
+    for (k, b) in packed.iter().take(64).enumerate() {
+        out[2 * k] = value(b & 0x0f);
+        out[2 * k + 1] = value(b >> 4);
+    }
+    out
+}
+
 pub fn bf16_from_f32(x: f32) -> u16 {
     if x.is_nan() {
         return 0x7fc0;

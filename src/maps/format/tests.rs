@@ -124,3 +124,21 @@ fn ids_are_uuid_v7_and_parse_back() {
         Err(IdError::Syntax { .. })
     ));
 }
+
+#[test]
+fn descriptor_codes_keep_small_components_fine_and_round_trip_their_values() {
+    let mut d = [0u8; 128];
+    for (k, v) in d.iter_mut().enumerate() {
+        *v = (k * 2) as u8;
+    }
+    let back = unpack_descriptor(&pack_descriptor(&d));
+    for (a, b) in d.iter().zip(&back) {
+        let (a, b) = (f64::from(*a), f64::from(*b));
+        // Step of √-spaced codes: |Δv| ≤ ½·dv/dq = √(v·m)/15, and v saturates at m.
+        let tol = (a.min(DESCRIPTOR_CODE_MAX) * DESCRIPTOR_CODE_MAX).sqrt() / 15.0 + 1.0;
+        assert!((a.min(DESCRIPTOR_CODE_MAX) - b).abs() <= tol, "{a} -> {b}");
+    }
+    // Codes are their own fixed point.
+    assert_eq!(unpack_descriptor(&pack_descriptor(&back)), back);
+    assert_eq!(back[0], 0);
+}

@@ -44,7 +44,11 @@ fn matches(old: &RouteMap, drive: &RouteMap, failing: &[u32]) -> Vec<DriveMatch>
         .fingerprints
         .iter()
         .map(|f| {
-            let stored = old.nodes.iter().find(|n| n.id.0 + 1000 == f.node.0).unwrap();
+            let stored = old
+                .nodes
+                .iter()
+                .find(|n| n.id.0 + 1000 == f.node.0)
+                .expect("as set up");
             DriveMatch {
                 live_node: f.node.0,
                 stored: (!failing.contains(&stored.section.0)).then_some((stored.id.0, 0)),
@@ -57,7 +61,11 @@ fn experiences_in(map: &RouteMap, section: u32) -> Vec<(u32, u16)> {
     let mut v: Vec<(u32, u16)> = map
         .fingerprints
         .iter()
-        .filter(|f| map.nodes.iter().any(|n| n.id == f.node && n.section.0 == section))
+        .filter(|f| {
+            map.nodes
+                .iter()
+                .any(|n| n.id == f.node && n.section.0 == section)
+        })
         .map(|f| (f.node.0, f.experience.0))
         .collect();
     v.sort_unstable();
@@ -69,7 +77,7 @@ fn a_section_that_fails_once_keeps_its_old_experiences_beside_the_new() {
     let (old, drive) = setup();
     let before = experiences_in(&old, 3);
     assert!(!before.is_empty());
-    let (v2, report) = refresh(&old, &drive, &matches(&old, &drive, &[3]), 1).unwrap();
+    let (v2, report) = refresh(&old, &drive, &matches(&old, &drive, &[3]), 1).expect("as set up");
     assert_eq!(report.sections_failed, vec![3]);
     assert!(report.sections_replaced.is_empty());
     assert_eq!(report.experiences_added, before.len());
@@ -81,7 +89,7 @@ fn a_section_that_fails_once_keeps_its_old_experiences_beside_the_new() {
     }
     // Other sections untouched; the statistics say what happened.
     assert_eq!(experiences_in(&v2, 4), experiences_in(&old, 4));
-    let s3 = v2.sections.iter().find(|s| s.id.0 == 3).unwrap();
+    let s3 = v2.sections.iter().find(|s| s.id.0 == 3).expect("as set up");
     assert_eq!(s3.match_rate, 0.0);
     assert_eq!(s3.drives_seen, 2);
     assert_eq!(v2.parents, vec![old.version_id]);
@@ -91,9 +99,9 @@ fn a_section_that_fails_once_keeps_its_old_experiences_beside_the_new() {
 #[test]
 fn a_section_that_fails_twice_running_is_remapped_from_the_new_drive() {
     let (old, drive) = setup();
-    let (v2, _) = refresh(&old, &drive, &matches(&old, &drive, &[3]), 1).unwrap();
+    let (v2, _) = refresh(&old, &drive, &matches(&old, &drive, &[3]), 1).expect("as set up");
     let drive = on_day(&drive, 2);
-    let (v3, report) = refresh(&v2, &drive, &matches(&v2, &drive, &[3]), 2).unwrap();
+    let (v3, report) = refresh(&v2, &drive, &matches(&v2, &drive, &[3]), 2).expect("as set up");
     assert_eq!(report.sections_replaced, vec![3]);
     let after = experiences_in(&v3, 3);
     // Only this drive's experience (2) of each node is left.
@@ -107,12 +115,12 @@ fn a_section_that_fails_twice_running_is_remapped_from_the_new_drive() {
         .iter()
         .find(|f| f.node.0 == node && f.experience.0 == 0)
         .or_else(|| old.fingerprints.iter().find(|f| f.node.0 == node))
-        .unwrap();
+        .expect("as set up");
     let b = v3
         .fingerprints
         .iter()
         .find(|f| f.node.0 == node && f.experience.0 == 2)
-        .unwrap();
+        .expect("as set up");
     let d = |k: usize| {
         let (p, q) = (a.keypoints[k].point_m, b.keypoints[k].point_m);
         ((p[0] - q[0]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
@@ -128,7 +136,7 @@ fn a_matching_drive_changes_only_the_statistics_and_new_places_are_added() {
     for n in &mut drive.nodes[last..] {
         n.pose.y_m += 500.0;
     }
-    let (v2, report) = refresh(&old, &drive, &matches(&old, &drive, &[]), 1).unwrap();
+    let (v2, report) = refresh(&old, &drive, &matches(&old, &drive, &[]), 1).expect("as set up");
     assert!(report.sections_failed.is_empty());
     assert_eq!(report.experiences_added, 0);
     assert_eq!(report.nodes_added, 10);
@@ -144,7 +152,7 @@ fn a_matching_drive_changes_only_the_statistics_and_new_places_are_added() {
         })
         .count();
     assert_eq!(link, 1);
-    v2.validate().unwrap();
+    v2.validate().expect("as set up");
 }
 
 #[test]
@@ -153,12 +161,16 @@ fn experiences_are_capped_per_node_oldest_first() {
     let mut map = old.clone();
     for day in 1..=4 {
         let drive = on_day(&drive, day as u8);
-        map = refresh(&map, &drive, &matches(&map, &drive, &[3, 5]), day).unwrap().0;
+        map = refresh(&map, &drive, &matches(&map, &drive, &[3, 5]), day)
+            .expect("as set up")
+            .0;
     }
     let per_node: BTreeMap<u32, usize> =
         map.fingerprints.iter().fold(BTreeMap::new(), |mut m, f| {
             *m.entry(f.node.0).or_default() += 1;
             m
         });
-    assert!(per_node.values().all(|&n| n <= RefreshConfig::default().max_experiences));
+    assert!(per_node
+        .values()
+        .all(|&n| n <= RefreshConfig::default().max_experiences));
 }

@@ -120,7 +120,10 @@ impl Store {
             .map_err(at)?;
             set_head(&tx, &route_id, &version_id, reason, now).map_err(at)?;
             let mut pruned = Vec::new();
-            if let Some(old) = replaces.map(VersionId::to_string).filter(|v| *v != version_id) {
+            if let Some(old) = replaces
+                .map(VersionId::to_string)
+                .filter(|v| *v != version_id)
+            {
                 let n = tx
                     .execute(
                         "DELETE FROM versions WHERE version_id = ?1 AND route_id = ?2",

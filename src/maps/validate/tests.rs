@@ -152,7 +152,7 @@ fn fingerprints_name_existing_nodes_and_hold_their_counts() {
         &["fingerprint of node 2", "twice"],
         |m| m.fingerprints[1].experience = m.fingerprints[0].experience,
     );
-    let e = refused("descriptors", &["3 keypoints need 384", "383"], |m| {
+    let e = refused("descriptors", &["3 keypoints need 192", "191"], |m| {
         m.fingerprints[2].descriptors.pop();
     });
     assert!(matches!(e, ValidateError::Count { .. }));

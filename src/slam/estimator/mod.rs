@@ -214,7 +214,7 @@ impl Estimator {
 
     /// Drive a stored route map whose plane is the tangent plane at `origin` (its graph side:
     /// [`Topo::set_localiser`]): the origin is the map's, and the map's matches constrain the
-    /// estimate (module [`route`]), with or without fixes (the fusion runs without any to
+    /// estimate ([`RouteConfig`]), with or without fixes (the fusion runs without any to
     /// place the vehicle by the map alone). Needs the high level.
     pub fn use_route_map(
         &mut self,
@@ -222,7 +222,10 @@ impl Estimator {
         cfg: RouteConfig,
         print_places: Vec<Pose2>,
     ) -> Result<(), EstimatorError> {
-        let high = self.high.as_mut().ok_or(EstimatorError::MapWithoutHighLevel)?;
+        let high = self
+            .high
+            .as_mut()
+            .ok_or(EstimatorError::MapWithoutHighLevel)?;
         if high.fusion.is_none() {
             high.fusion = Some(GpsFusion::new(self.fusion_cfg, Vec::new()));
         }
@@ -230,7 +233,11 @@ impl Estimator {
         let mut route = Route::new(cfg);
         route.print_places = print_places;
         route.placed_sift_every_m = high.front.sift_every_m();
-        if high.fusion.as_ref().is_some_and(|f| f.enu_from_world().is_none()) {
+        if high
+            .fusion
+            .as_ref()
+            .is_some_and(|f| f.enu_from_world().is_none())
+        {
             high.front.set_sift_every_m(cfg.unplaced_sift_every_m);
         }
         self.route = Some(route);
@@ -345,7 +352,8 @@ impl Estimator {
             }
         }
         if let (Some(route), Some(t)) = (self.route.as_mut(), map_from_world) {
-            if route.passed_print(&t.compose(&frame.world_from_vehicle)) && high.front.request_sift()
+            if route.passed_print(&t.compose(&frame.world_from_vehicle))
+                && high.front.request_sift()
             {
                 self.low.request_handover();
             }
@@ -480,8 +488,8 @@ pub fn run_inline(estimator: &mut Estimator, topo: &mut Topo, jobs: Vec<GraphJob
 }
 
 mod route;
-pub use route::{MatchEvent, MatchOutcome, RouteConfig, RouteStats};
 use route::Route;
+pub use route::{MatchEvent, MatchOutcome, RouteConfig, RouteStats};
 
 #[cfg(test)]
 mod tests;

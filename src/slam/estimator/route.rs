@@ -209,8 +209,10 @@ impl Route {
     fn agrees(&self, a: &Candidate, b: &Candidate, world_from_node: &[Pose2]) -> bool {
         let s = (b.travelled_m - a.travelled_m).abs();
         let tol = self.cfg.confirm_m + self.cfg.confirm_fraction * s;
-        let (Some(wa), Some(wb)) = (world_from_node.get(a.live_node), world_from_node.get(b.live_node))
-        else {
+        let (Some(wa), Some(wb)) = (
+            world_from_node.get(a.live_node),
+            world_from_node.get(b.live_node),
+        ) else {
             return false;
         };
         let x = a.map_from_live.compose(&wa.between(wb));
@@ -244,7 +246,10 @@ impl Route {
     pub fn passed_print(&mut self, map_from_vehicle: &Pose2) -> bool {
         let p = map_from_vehicle.translation();
         let forward = map_from_vehicle.rotation() * Vector2::new(0.0, 1.0);
-        let (lat, head) = (self.cfg.pass_lateral_m, self.cfg.pass_heading_deg.to_radians());
+        let (lat, head) = (
+            self.cfg.pass_lateral_m,
+            self.cfg.pass_heading_deg.to_radians(),
+        );
         let mut ahead: Option<(usize, f64)> = None;
         let mut passed = false;
         for (k, place) in self.print_places.iter().enumerate() {
@@ -278,7 +283,8 @@ impl Route {
     /// travel, at most `MAX_CANDIDATES`).
     fn remember(&mut self, c: Candidate) {
         let within = self.cfg.relative_within_m;
-        self.candidates.retain(|old| c.travelled_m - old.travelled_m <= within);
+        self.candidates
+            .retain(|old| c.travelled_m - old.travelled_m <= within);
         if self.candidates.len() == MAX_CANDIDATES {
             self.candidates.pop_front();
         }
@@ -356,9 +362,10 @@ impl Estimator {
                     + m.covariance.fixed_view::<2, 2>(0, 0);
                 let nu: Vector2<f64> = m.map_from_live.translation() - predicted.translation();
                 let nis = s.try_inverse().map_or(f64::INFINITY, |i| nu.dot(&(i * nu)));
-                let nu_psi = crate::slam::graph::wrap_angle(m.map_from_live.theta - predicted.theta);
-                let psi_tol =
-                    3.0 * (p[(2, 2)] + m.covariance[(2, 2)]).max(0.0).sqrt() + route.cfg.heading_tol_rad;
+                let nu_psi =
+                    crate::slam::graph::wrap_angle(m.map_from_live.theta - predicted.theta);
+                let psi_tol = 3.0 * (p[(2, 2)] + m.covariance[(2, 2)]).max(0.0).sqrt()
+                    + route.cfg.heading_tol_rad;
                 event.innovation_m = nu.norm();
                 event.nis = nis;
                 let relative_ok = route.last.is_none_or(|(p, map_from_p)| {
@@ -370,9 +377,11 @@ impl Estimator {
                     }
                     let expected = map_from_p.compose(&front[p].between(&world_q));
                     let d = (expected.translation() - m.map_from_live.translation()).norm();
-                    let dpsi = crate::slam::graph::wrap_angle(expected.theta - m.map_from_live.theta);
+                    let dpsi =
+                        crate::slam::graph::wrap_angle(expected.theta - m.map_from_live.theta);
                     d <= cfg.relative_m + cfg.relative_fraction * s.abs()
-                        && dpsi.abs().to_degrees() <= cfg.relative_deg + cfg.relative_deg_per_m * s.abs()
+                        && dpsi.abs().to_degrees()
+                            <= cfg.relative_deg + cfg.relative_deg_per_m * s.abs()
                 });
                 let gated = !m.global && nis <= route.cfg.gate_chi2 && nu_psi.abs() <= psi_tol;
                 if !(gated && relative_ok) {
@@ -380,7 +389,9 @@ impl Estimator {
                     let stale = route
                         .last_constraint_m
                         .is_none_or(|l| travelled_q - l > route.cfg.relocalise_after_m);
-                    if route.stats.constraints == 0 && route.confirms(&candidate, high.front.world_from_node()) {
+                    if route.stats.constraints == 0
+                        && route.confirms(&candidate, high.front.world_from_node())
+                    {
                         // The fixes placed the frame; the map's first confirmed view says
                         // otherwise: the map wins (module doc).
                         fusion.realign_from_map(implied, t_s);

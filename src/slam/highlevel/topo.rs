@@ -8,9 +8,9 @@ use super::handover::compound_planar_with_jacobians;
 use super::loop_closure::{fit_planar_pose, in_search_region, line_score, LoopConfig};
 use crate::camera::StereoRig;
 use crate::rng::SplitMix64;
-use crate::slam::relocal::{Localiser, MapMatch, RelocQuery};
 use crate::slam::graph::{Edge2, Mlr, MlrOptions, Pose2, PoseGraph};
 use crate::slam::lowlevel::init::InitParams;
+use crate::slam::relocal::{Localiser, MapMatch, RelocQuery};
 use crate::vision::sift::{detect_and_describe, match_descriptors, SiftFeature, SiftParams};
 use crate::vision::GrayImage;
 use nalgebra::{Matrix3, Vector2, Vector3};
@@ -47,7 +47,7 @@ pub struct SiftOutcome {
     pub mlr_ms: f64,
     /// With a route map: the query of the map, and its match.
     pub map_query: Option<RelocQuery>,
-    pub map_match: Option<MapMatch>,
+    pub map_match: Option<Box<MapMatch>>,
 }
 
 struct SiftPrint {
@@ -266,7 +266,10 @@ impl Topo {
         }
         let prior = self.map_from_world.map(|t| {
             let at = t.compose(&self.nodes()[q.node]).translation();
-            let c = self.global_covariance(q.node).fixed_view::<2, 2>(0, 0).into_owned();
+            let c = self
+                .global_covariance(q.node)
+                .fixed_view::<2, 2>(0, 0)
+                .into_owned();
             let r = t.rotation();
             (at, r * c * r.transpose())
         });
@@ -278,7 +281,7 @@ impl Topo {
         let (m, report) =
             localiser.query(&q.features, &q.points_m, prior, &self.loops, width, f, b);
         out.map_query = Some(report);
-        out.map_match = m;
+        out.map_match = m.map(Box::new);
     }
 
     /// One more incremental MLR step while the last loop's correction has not converged (the
@@ -331,8 +334,7 @@ impl Topo {
             } else {
                 in_search_region(&here, &cov_xy, &there, drifting, &cfg)
             };
-            if between < cfg.exclude_recent_m || !region
-            {
+            if between < cfg.exclude_recent_m || !region {
                 continue;
             }
             let matches = match_descriptors(&q.features, &c.features, cfg.match_ratio);

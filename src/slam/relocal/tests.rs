@@ -4,7 +4,7 @@ const F_PX: f64 = 200.0;
 const BASELINE_M: f64 = 0.3;
 
 /// A street's points (node frame of the stored place: `x` right, `y` down, `z` forward).
-fn street(rng: &mut SplitMix64, n: usize) -> Vec<(Vector3<f64>, [u8; 128])> {
+fn street(rng: &mut SplitMix64, n: usize) -> Street {
     (0..n)
         .map(|_| {
             let side = if rng.chance(0.5) { -1.0 } else { 1.0 };
@@ -64,7 +64,10 @@ fn seen(
     (features, points_m)
 }
 
-fn setup() -> (Localiser, Vec<Vec<(Vector3<f64>, [u8; 128])>>, SplitMix64) {
+/// A street's points with their descriptors.
+type Street = Vec<(Vector3<f64>, [u8; 128])>;
+
+fn setup() -> (Localiser, Vec<Street>, SplitMix64) {
     let mut rng = SplitMix64::new(11, 3);
     let streets: Vec<_> = (0..30).map(|_| street(&mut rng, 90)).collect();
     let mut places = Vec::new();
@@ -99,7 +102,10 @@ fn a_live_fingerprint_is_placed_near_a_prior_and_without_one() {
     let c_from_q = Pose2::new(0.5, 3.0, 0.07);
     let (features, points_m) = seen(&streets[12], &c_from_q, 6, &mut rng);
     let truth = loc.places()[12].map_from_node.compose(&c_from_q);
-    let prior = (truth.translation() + Vector2::new(8.0, -5.0), Matrix2::identity() * 25.0);
+    let prior = (
+        truth.translation() + Vector2::new(8.0, -5.0),
+        Matrix2::identity() * 25.0,
+    );
     for prior in [Some(prior), None] {
         let (m, q) = loc.query(&features, &points_m, prior, &loops, 320.0, F_PX, BASELINE_M);
         let m = m.unwrap_or_else(|| panic!("no match: {q:?}"));
@@ -111,7 +117,10 @@ fn a_live_fingerprint_is_placed_near_a_prior_and_without_one() {
         );
         assert!((m.map_from_live.theta - truth.theta).abs() < 0.005);
         // The stored node's covariance is in it, and the fit's floor.
-        assert!(m.covariance[(0, 0)] >= 0.25 && m.covariance[(0, 0)] < 0.4, "{m:?}");
+        assert!(
+            m.covariance[(0, 0)] >= 0.25 && m.covariance[(0, 0)] < 0.4,
+            "{m:?}"
+        );
     }
 }
 
