@@ -25,6 +25,9 @@ pub struct MapsConfig {
     pub sift_every_m: f64,
     /// Length of a section along the route, metres (20-1000).
     pub section_length_m: f64,
+    /// A stored fingerprint keeps at most this many keypoints, the strongest (0: all; else
+    /// 16-1000).
+    pub keypoints_per_fingerprint: u32,
     /// Save a learnt map every this many km as well as at the end (0.5-100).
     pub save_every_km: f64,
 }
@@ -72,6 +75,15 @@ impl MapsConfig {
                     allowed: format!("{lo} to {hi}"),
                 });
             }
+        }
+        if self.keypoints_per_fingerprint != 0
+            && !(16..=1000).contains(&self.keypoints_per_fingerprint)
+        {
+            return Err(ConfigError::Invalid {
+                key: "maps.keypoints_per_fingerprint".into(),
+                value: self.keypoints_per_fingerprint.to_string(),
+                allowed: "0 (all) or 16 to 1000".into(),
+            });
         }
         if !self.active.is_empty() {
             check_route_name(&self.active).map_err(|e| ConfigError::Invalid {
@@ -137,6 +149,7 @@ mod tests {
             active: String::new(),
             sift_every_m: 20.0,
             section_length_m: 100.0,
+            keypoints_per_fingerprint: 0,
             save_every_km: 2.0,
         }
     }

@@ -62,6 +62,9 @@ pub struct MapMeta {
     pub georef: Option<Georef>,
     /// Sections are this long along the path, metres.
     pub section_length_m: f64,
+    /// Each fingerprint keeps at most this many keypoints, the strongest (largest `|D(x̂)|`)
+    /// first (0: all): the descriptors are most of a map's size.
+    pub max_keypoints: usize,
 }
 
 /// `J·C·Jᵀ`, `J = diag(R(θ), 1)`.
@@ -127,14 +130,24 @@ impl RouteMap {
         }
         let fingerprints = topo
             .sift_prints()
-            .map(|p| SiftFingerprint {
+            .map(|p| {
+                let mut keep: Vec<usize> = (0..p.features.len()).collect();
+                if meta.max_keypoints > 0 && keep.len() > meta.max_keypoints {
+                    keep.sort_by(|&a, &b| {
+                        p.features[b].response.total_cmp(&p.features[a].response)
+                    });
+                    keep.truncate(meta.max_keypoints);
+                    keep.sort_unstable();
+                }
+                (p, keep)
+            })
+            .map(|(p, keep)| SiftFingerprint {
                 node: NodeId(p.node.0),
                 experience: ExperienceId(0),
                 captured_unix_ms: meta.created_unix_ms,
-                keypoints: p
-                    .features
+                keypoints: keep
                     .iter()
-                    .zip(p.points_m)
+                    .map(|&k| (&p.features[k], &p.points_m[k]))
                     .map(|(f, x)| SiftKeypoint {
                         px: [f.px.x as f32, f.px.y as f32],
                         scale_px: f.scale_px,
@@ -143,10 +156,9 @@ impl RouteMap {
                         point_m: [x.x as f32, x.y as f32, x.z as f32],
                     })
                     .collect(),
-                descriptors: p
-                    .features
+                descriptors: keep
                     .iter()
-                    .flat_map(|f| pack_descriptor(&f.descriptor))
+                    .flat_map(|&k| pack_descriptor(&p.features[k].descriptor))
                     .collect(),
             })
             .collect();

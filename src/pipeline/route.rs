@@ -34,6 +34,7 @@ pub struct RouteSession {
     store: Store,
     pub stored: Option<(Arc<RouteMap>, VersionInfo)>,
     section_length_m: f64,
+    max_keypoints: usize,
     sift_every_m: f64,
     pub save_every_km: f64,
 }
@@ -61,6 +62,7 @@ pub struct LearnPlan {
     pub route_id: RouteId,
     pub old: Option<Arc<RouteMap>>,
     pub section_length_m: f64,
+    pub max_keypoints: usize,
 }
 
 /// The live world frame on the globe, once the fixes or a relocalisation placed it.
@@ -82,7 +84,7 @@ pub fn drive_matches<'a>(sift: impl IntoIterator<Item = &'a SiftOutcome>) -> Vec
         .filter(|o| o.map_query.is_some())
         .map(|o| DriveMatch {
             live_node: o.node.0,
-            stored: o.map_match.as_ref().map(|m| (m.node, m.experience)),
+            stored: o.map_matches.first().map(|m| (m.node, m.experience)),
         })
         .collect()
 }
@@ -108,6 +110,7 @@ pub fn learn_map(
         created_unix_ms: now,
         georef,
         section_length_m: plan.section_length_m,
+        max_keypoints: plan.max_keypoints,
     };
     let drive = RouteMap::from_highlevel(front, topo, meta)?;
     let Some(old) = &plan.old else {
@@ -162,6 +165,7 @@ impl RouteSession {
             store,
             stored,
             section_length_m: cfg.maps.section_length_m,
+            max_keypoints: cfg.maps.keypoints_per_fingerprint as usize,
             sift_every_m: cfg.maps.sift_every_m,
             save_every_km: cfg.maps.save_every_km,
         }))
@@ -214,6 +218,7 @@ impl RouteSession {
                 .map_or_else(RouteId::generate, |(m, _)| m.route_id),
             old: self.stored.as_ref().map(|(m, _)| m.clone()),
             section_length_m: self.section_length_m,
+            max_keypoints: self.max_keypoints,
         }
     }
 

@@ -10,7 +10,7 @@
 //! node's global covariance.
 //!
 //! Every experience of a place (a fingerprint set taken under other light) is a candidate of
-//! its own; the best (most pose inliers) wins.
+//! its own; the matches go back most pose inliers first, one per stored place.
 
 pub mod sketch;
 
@@ -35,6 +35,8 @@ pub struct RelocConfig {
     pub near_candidates: usize,
     /// Without a position: the fingerprints with most sketch votes checked.
     pub global_candidates: usize,
+    /// Matches returned, most pose inliers first.
+    pub max_matches: usize,
     /// A sketch vote needs a nearest sketch within this many bits (of 128) …
     pub sketch_max_bits: u32,
     /// … and nearer than this fraction of the nearest in another fingerprint.
@@ -58,7 +60,8 @@ impl Default for RelocConfig {
             near_radius_m: 40.0,
             near_sigma: 3.0,
             near_candidates: 6,
-            global_candidates: 8,
+            global_candidates: 12,
+            max_matches: 4,
             sketch_max_bits: 40,
             sketch_ratio: 0.85,
             sketch_min_votes: 3,
@@ -167,9 +170,10 @@ impl Localiser {
         &self.cfg
     }
 
-    /// The best match of the live fingerprint (`features`, their 3D points in the live node's
-    /// frame), near `prior` (the live node's map-plane position and its covariance) or over
-    /// the whole route.
+    /// The matches of the live fingerprint (`features`, their 3D points in the live node's
+    /// frame), most pose inliers first (at most `max_matches`, one per stored place), near
+    /// `prior` (the live node's map-plane position and its covariance) or over the whole
+    /// route.
     #[allow(clippy::too_many_arguments)]
     pub fn query(
         &mut self,
@@ -180,7 +184,7 @@ impl Localiser {
         width_px: f64,
         f_px: f64,
         baseline_m: f64,
-    ) -> (Option<MapMatch>, RelocQuery) {
+    ) -> (Vec<MapMatch>, RelocQuery) {
         let started = std::time::Instant::now();
         let candidates = match prior {
             Some((at, cov)) => self.near(&at, &cov),
@@ -212,7 +216,7 @@ impl Localiser {
             global,
             ..RelocQuery::default()
         };
-        let mut best: Option<MapMatch> = None;
+        let mut found: Vec<MapMatch> = Vec::new();
         for p in candidates {
             let print = &self.prints[p];
             let matches = match_descriptors(features, &print.features, loops.match_ratio);
@@ -233,11 +237,7 @@ impl Localiser {
                 continue;
             };
             report.best_inliers = report.best_inliers.max(fit.inliers.len());
-            if fit.inliers.len() < min_inliers
-                || best
-                    .as_ref()
-                    .is_some_and(|b| b.inliers >= fit.inliers.len())
-            {
+            if fit.inliers.len() < min_inliers {
                 continue;
             }
             let place = &self.places[print.place];
@@ -249,7 +249,7 @@ impl Localiser {
             let (x, j_a, j_b) =
                 compound_planar_with_jacobians(&place.map_from_node.to_vector(), &fit.c_from_q);
             let cov = j_a * place.covariance * j_a.transpose() + j_b * c_fit * j_b.transpose();
-            best = Some(MapMatch {
+            let m = MapMatch {
                 node: place.node,
                 experience: print.experience,
                 map_from_live: Pose2::from_vector(&x),
@@ -257,11 +257,19 @@ impl Localiser {
                 matches: matches.len(),
                 inliers: fit.inliers.len(),
                 global,
-            });
+            };
+            // One per stored place (its experiences are views of the same spot).
+            match found.iter_mut().find(|f| f.node == m.node) {
+                Some(f) if f.inliers < m.inliers => *f = m,
+                Some(_) => {}
+                None => found.push(m),
+            }
         }
-        report.accepted = best.is_some();
+        found.sort_by_key(|m| std::cmp::Reverse(m.inliers));
+        found.truncate(self.cfg.max_matches);
+        report.accepted = !found.is_empty();
         report.ms = started.elapsed().as_secs_f64() * 1e3;
-        (best, report)
+        (found, report)
     }
 
     /// The fingerprints whose place lies within the region of `at`, nearest first.

@@ -83,6 +83,7 @@ fn meta(georef: Option<Georef>) -> MapMeta {
         created_unix_ms: 1_750_000_000_000,
         georef,
         section_length_m: 100.0,
+        max_keypoints: 0,
     }
 }
 

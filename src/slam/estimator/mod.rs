@@ -281,8 +281,8 @@ impl Estimator {
                     route.stats.queries += 1;
                     route.stats.max_query_ms = route.stats.max_query_ms.max(q.ms);
                 }
-                if let Some(m) = &o.map_match {
-                    self.on_map_match(o.node.index(), m);
+                if !o.map_matches.is_empty() {
+                    self.on_map_matches(o.node.index(), &o.map_matches);
                 }
                 if let Some(route) = &self.route {
                     self.stats.route = route.stats;

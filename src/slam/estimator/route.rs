@@ -305,21 +305,74 @@ impl Estimator {
         self.route.iter().flat_map(|r| r.events.iter())
     }
 
-    /// A match of live node `q` (module doc).
-    pub(super) fn on_map_match(&mut self, q: usize, m: &MapMatch) {
-        let t_s = self.last_t_s;
-        let (Some(high), Some(route)) = (self.high.as_mut(), self.route.as_mut()) else {
+    /// The matches of live node `q`, most pose inliers first: the first the gates take
+    /// becomes the constraint; those not taken are kept as candidates (a tunnel's aliased
+    /// view may have more inliers than the true one).
+    pub(super) fn on_map_matches(&mut self, q: usize, matches: &[MapMatch]) {
+        if let Some(route) = self.route.as_mut() {
+            route.stats.matched += u64::from(!matches.is_empty());
+        }
+        let Some((first, others)) = matches.split_first() else {
             return;
         };
-        let Some(fusion) = high.fusion.as_mut() else {
+        if self.on_map_match(q, first) {
+            return;
+        }
+        // The others only as candidates: a second view that confirms one of them places a
+        // cold start or re-localises a lost estimate; taken as constraints they let a
+        // tunnel's aliased views pull a placed estimate (measured: docs/route-map-driving.md).
+        if !self.placed_or_lost(q) {
+            return;
+        }
+        let (Some(high), Some(route)) = (self.high.as_ref(), self.route.as_mut()) else {
             return;
         };
         let Some(world_q) = high.front.world_from_node().get(q).copied() else {
             return;
         };
+        let travelled_m = route.node_travelled_m.get(q).copied().unwrap_or(0.0);
+        for m in others {
+            route.remember(Candidate {
+                live_node: q,
+                map_from_live: m.map_from_live,
+                stored_node: m.node,
+                map_from_world: m.map_from_live.compose(&world_q.inverse()),
+                travelled_m,
+            });
+        }
+    }
+
+    /// Whether the others of a query are worth keeping: not placed yet, or no constraint
+    /// for `relocalise_after_m`.
+    fn placed_or_lost(&self, q: usize) -> bool {
+        let (Some(high), Some(route)) = (self.high.as_ref(), self.route.as_ref()) else {
+            return false;
+        };
+        let placed = high
+            .fusion
+            .as_ref()
+            .is_some_and(|f| f.enu_from_world().is_some());
+        let travelled_q = route.node_travelled_m.get(q).copied().unwrap_or(0.0);
+        !placed
+            || route
+                .last_constraint_m
+                .is_none_or(|l| travelled_q - l > route.cfg.relocalise_after_m)
+    }
+
+    /// One match of live node `q` (module doc): whether it was taken.
+    fn on_map_match(&mut self, q: usize, m: &MapMatch) -> bool {
+        let t_s = self.last_t_s;
+        let (Some(high), Some(route)) = (self.high.as_mut(), self.route.as_mut()) else {
+            return false;
+        };
+        let Some(fusion) = high.fusion.as_mut() else {
+            return false;
+        };
+        let Some(world_q) = high.front.world_from_node().get(q).copied() else {
+            return false;
+        };
         let travelled_q = route.node_travelled_m.get(q).copied().unwrap_or(0.0);
         let now_m = high.front.travelled_m();
-        route.stats.matched += 1;
         let implied = m.map_from_live.compose(&world_q.inverse());
         let candidate = Candidate {
             live_node: q,
@@ -346,7 +399,7 @@ impl Estimator {
                     route.stats.unconfirmed += 1;
                     event.outcome = MatchOutcome::Unconfirmed;
                     route.event(event);
-                    return;
+                    return false;
                 }
                 event.outcome = MatchOutcome::Placed;
                 fusion.align_from_map(implied, t_s);
@@ -383,7 +436,9 @@ impl Estimator {
                         && dpsi.abs().to_degrees()
                             <= cfg.relative_deg + cfg.relative_deg_per_m * s.abs()
                 });
-                let gated = !m.global && nis <= route.cfg.gate_chi2 && nu_psi.abs() <= psi_tol;
+                // A whole-route match (the estimate went without constraints for a while) that
+                // agrees with the estimate is taken as a near one would be.
+                let gated = nis <= route.cfg.gate_chi2 && nu_psi.abs() <= psi_tol;
                 if !(gated && relative_ok) {
                     route.stats.refused += 1;
                     let stale = route
@@ -407,7 +462,7 @@ impl Estimator {
                         route.remember(candidate);
                         event.outcome = MatchOutcome::Refused;
                         route.event(event);
-                        return;
+                        return false;
                     }
                 } else {
                     t
@@ -427,5 +482,6 @@ impl Estimator {
         route.last = Some((q, m.map_from_live));
         route.stats.constraints += 1;
         route.event(event);
+        true
     }
 }

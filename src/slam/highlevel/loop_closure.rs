@@ -33,6 +33,10 @@ pub struct LoopConfig {
     /// without GPS a look-alike facade 80 m back along the chain closed a false loop inside
     /// the 3σ region of a node 1.3 km from the start.
     pub chain_trust_m: f64,
+    /// An accepted loop's `c_from_q` agrees with the graph's within this plus the drift
+    /// radius (`drift_radius_fraction` of the path from the anchors), or 3σ of the global
+    /// uncertainty where the 3σ region applies, metres.
+    pub consistency_floor_m: f64,
     /// Lowe's ratio test of the descriptor matches.
     pub match_ratio: f32,
     /// Score weights and saturation (thesis: `m1 = 2/3, m2 = 1/3, m3 = 40`).
@@ -75,6 +79,7 @@ impl Default for LoopConfig {
             drift_radius_fraction: 0.08,
             exclude_recent_m: 60.0,
             chain_trust_m: 300.0,
+            consistency_floor_m: 3.0,
             match_ratio: 0.8,
             m1: 2.0 / 3.0,
             m2: 1.0 / 3.0,

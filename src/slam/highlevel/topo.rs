@@ -45,9 +45,9 @@ pub struct SiftOutcome {
     pub sift_ms: f64,
     pub query_ms: f64,
     pub mlr_ms: f64,
-    /// With a route map: the query of the map, and its match.
+    /// With a route map: the query of the map, and its matches (most pose inliers first).
     pub map_query: Option<RelocQuery>,
-    pub map_match: Option<Box<MapMatch>>,
+    pub map_matches: Vec<MapMatch>,
 }
 
 struct SiftPrint {
@@ -281,7 +281,7 @@ impl Topo {
         let (m, report) =
             localiser.query(&q.features, &q.points_m, prior, &self.loops, width, f, b);
         out.map_query = Some(report);
-        out.map_match = m.map(Box::new);
+        out.map_matches = m;
     }
 
     /// One more incremental MLR step while the last loop's correction has not converged (the
@@ -360,8 +360,22 @@ impl Topo {
                 let (f, b) = (self.rig.left.fx, self.rig.baseline_m());
                 if let Some(fit) = fit_planar_pose(&pairs, f, b, &cfg, &mut self.rng) {
                     attempt.pose_inliers = fit.inliers.len();
-                    attempt.accepted = true;
-                    if best.as_ref().is_none_or(|b| fit.inliers.len() > b.3) {
+                    // The loop must agree with the graph's own `c_from_q` within what the
+                    // region allowed, with a 3 m floor instead of its 15 m: near anchors (a
+                    // route map's constraints in a tunnel) a view aliased by one lamp spacing
+                    // lies inside the region but far from the graph.
+                    let estimate = self.nodes()[c.node].between(&self.nodes()[q.node]);
+                    let off = (Vector2::new(fit.c_from_q.x, fit.c_from_q.y)
+                        - estimate.translation())
+                    .norm();
+                    let mut tolerance =
+                        cfg.consistency_floor_m + cfg.drift_radius_fraction * drifting;
+                    if between >= cfg.chain_trust_m {
+                        tolerance =
+                            tolerance.max(cfg.search_sigma * cov_xy.trace().max(0.0).sqrt());
+                    }
+                    attempt.accepted = off <= tolerance;
+                    if attempt.accepted && best.as_ref().is_none_or(|b| fit.inliers.len() > b.3) {
                         let z = Pose2::from_vector(&fit.c_from_q);
                         best = Some((c.node, z, fit.covariance, fit.inliers.len()));
                     }

@@ -108,7 +108,7 @@ fn a_live_fingerprint_is_placed_near_a_prior_and_without_one() {
     );
     for prior in [Some(prior), None] {
         let (m, q) = loc.query(&features, &points_m, prior, &loops, 320.0, F_PX, BASELINE_M);
-        let m = m.unwrap_or_else(|| panic!("no match: {q:?}"));
+        let m = *m.first().unwrap_or_else(|| panic!("no match: {q:?}"));
         assert_eq!(m.node, 112);
         assert_eq!(m.global, prior.is_none());
         assert!(
@@ -133,7 +133,7 @@ fn a_place_not_in_the_map_is_not_matched() {
     let prior = Some((Vector2::new(240.0, 5.0), Matrix2::identity() * 4.0));
     for prior in [prior, None] {
         let (m, q) = loc.query(&features, &points_m, prior, &loops, 320.0, F_PX, BASELINE_M);
-        assert!(m.is_none(), "{m:?} {q:?}");
+        assert!(m.is_empty(), "{m:?} {q:?}");
     }
 }
 
@@ -145,6 +145,6 @@ fn the_prior_limits_the_candidates_to_its_region() {
     // A prior 200 m away (σ 2 m): place 12 is not a candidate.
     let prior = Some((Vector2::new(40.0, 5.0), Matrix2::identity() * 4.0));
     let (m, q) = loc.query(&features, &points_m, prior, &loops, 320.0, F_PX, BASELINE_M);
-    assert!(m.is_none(), "{m:?}");
+    assert!(m.is_empty(), "{m:?}");
     assert!(q.candidates <= RelocConfig::default().near_candidates);
 }
