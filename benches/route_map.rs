@@ -1,7 +1,8 @@
 //! A stored route map's speed and memory, on a 10 km map (issue 19's figures): save (encode +
 //! one SQLite transaction), load (read + decode + validate + the relocaliser's index),
-//! relocalisation query near a position and over the whole route, the memory the loaded map
-//! takes, and the estimator's frame time with and without a save running on another thread.
+//! relocalisation query near a position and over the whole route, and the estimator's frame
+//! time with and without a save running on another thread. (The daemon's memory with a map
+//! active is measured on the daemon itself: docs/route-map-driving.md.)
 //!
 //! The map: `navgate::maps::synthetic` at the density `bus-line` learnt (a SIFT fingerprint
 //! every 20 m of 80 keypoints, a node every 4.4 m with 30 landmarks); its descriptors are
@@ -38,17 +39,6 @@ fn median(v: &mut [f64]) -> f64 {
 fn p99(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v[(v.len() * 99 / 100).min(v.len() - 1)]
-}
-
-fn rss_kb() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmRSS:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
-        })
-        .unwrap_or(0)
 }
 
 fn dataset() -> PathBuf {
@@ -121,7 +111,6 @@ fn main() {
         save_ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0) / 5;
-    let rss_before = rss_kb();
     let mut load_ms = Vec::new();
     let mut loaded = None;
     for _ in 0..5 {
@@ -132,7 +121,6 @@ fn main() {
         loaded = Some((m, localiser));
     }
     let (stored, mut localiser) = loaded.expect("loaded");
-    let rss_map_mb = rss_kb().saturating_sub(rss_before) as f64 / 1024.0;
     // Queries: stored fingerprints seen again.
     let mut rng = SplitMix64::new(19, 1);
     let loops = LoopConfig::default();
@@ -196,7 +184,6 @@ fn main() {
         median(&mut global_ms.clone()),
         max(&global_ms)
     );
-    println!("memory of the loaded map and its index: {rss_map_mb:.1} MB");
     // The frame loop with a save running beside it.
     let ds = dataset();
     let mut source = OursSource::open(&ds).expect("dataset");
@@ -253,7 +240,6 @@ fn main() {
             "query_near_max_ms": max(&near_ms),
             "query_global_ms": median(&mut global_ms),
             "query_global_max_ms": max(&global_ms),
-            "map_rss_mb": rss_map_mb,
             "frame_p99_idle_ms": pi,
             "frame_p99_saving_ms": pb,
             "saves_during": saves,
