@@ -3,7 +3,8 @@
 //! `navgate replay --gps off --route R` drives it without any fix: the map places the drive
 //! (a whole-route relocalisation confirmed by a second match), its rows say `map`, and they
 //! lie within metres of the ground truth. A route not stored is refused by name, and learning
-//! a new route without the receiver is refused.
+//! a new route without the receiver is refused. And the daemon (`navgate demo`) learning a
+//! route: a checkpoint every `maps.save_every_km` and the final save, one version kept.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -187,5 +188,62 @@ fn a_route_learnt_with_gps_is_driven_without_it() {
     assert!(mean < 3.0 && max < 10.0, "mean {mean:.2} m, max {max:.2} m");
     let events = std::fs::read_to_string(drive.join("map.csv")).expect("map.csv");
     assert!(events.lines().any(|l| l.ends_with(",placed")), "{events}");
+    let _ = std::fs::remove_dir_all(&work);
+}
+
+/// The daemon learning a route (`navgate demo`, the same pipeline as `navgate run`): a
+/// checkpoint every `maps.save_every_km` made on the graph worker and saved by the maps
+/// thread, then the final map; each save replaces the drive's previous checkpoint, so the
+/// store holds one version of the drive.
+#[test]
+fn the_daemon_checkpoints_a_learnt_route_and_keeps_one_version() {
+    let work: PathBuf =
+        std::env::temp_dir().join(format!("navgate-route-daemon-it-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&work);
+    std::fs::create_dir_all(&work).expect("temp dir");
+    let store = work.join("maps.sqlite");
+    let nmea = work.join("out.nmea");
+    let mut c = Command::new(BIN);
+    for (k, _) in std::env::vars().filter(|(k, _)| k.starts_with("NAVGATE_")) {
+        c.env_remove(k);
+    }
+    let out = c
+        .env("NAVGATE_MAPS_SAVE_EVERY_KM", "0.5")
+        .args([
+            "demo",
+            "--scenario",
+            "bus-line",
+            "--seconds",
+            "120",
+            "--speed",
+            "2",
+        ])
+        .args(["--route", "line-9", "--learn", "--maps-store"])
+        .arg(&store)
+        .arg("--nmea-out")
+        .arg(&nmea)
+        .output()
+        .expect("run navgate demo");
+    let log =
+        String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{log}");
+    let saves = log.matches("route map saved").count();
+    assert!(saves >= 2, "{saves} saves: {log}");
+    let shown = ok(&[
+        "maps",
+        "show",
+        "line-9",
+        "--store",
+        store.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        shown["versions"].as_array().map(Vec::len),
+        Some(1),
+        "{shown}"
+    );
+    let length = shown["head"]["summary"]["length_m"]
+        .as_f64()
+        .expect("length");
+    assert!(length > 500.0, "{shown}");
     let _ = std::fs::remove_dir_all(&work);
 }
