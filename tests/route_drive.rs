@@ -11,13 +11,17 @@ use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_navgate");
 
-fn navgate(args: &[&str]) -> Output {
+/// navgate with the environment's NAVGATE_* removed.
+fn command() -> Command {
     let mut c = Command::new(BIN);
-    c.args(args);
     for (k, _) in std::env::vars().filter(|(k, _)| k.starts_with("NAVGATE_")) {
         c.env_remove(k);
     }
-    c.output().expect("run navgate")
+    c
+}
+
+fn navgate(args: &[&str]) -> Output {
+    command().args(args).output().expect("run navgate")
 }
 
 fn last_json(out: &Output) -> serde_json::Value {
@@ -203,11 +207,7 @@ fn the_daemon_checkpoints_a_learnt_route_and_keeps_one_version() {
     std::fs::create_dir_all(&work).expect("temp dir");
     let store = work.join("maps.sqlite");
     let nmea = work.join("out.nmea");
-    let mut c = Command::new(BIN);
-    for (k, _) in std::env::vars().filter(|(k, _)| k.starts_with("NAVGATE_")) {
-        c.env_remove(k);
-    }
-    let out = c
+    let out = command()
         .env("NAVGATE_MAPS_SAVE_EVERY_KM", "0.5")
         .args([
             "demo",

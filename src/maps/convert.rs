@@ -26,7 +26,6 @@ use super::validate::ValidateError;
 use crate::slam::graph::Pose2;
 use crate::slam::highlevel::topo::{self, Topo};
 use crate::slam::highlevel::HighLevel;
-use nalgebra::Matrix3;
 
 /// Why a live state gives no map.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -67,12 +66,7 @@ pub struct MapMeta {
     pub max_keypoints: usize,
 }
 
-/// `J·C·Jᵀ`, `J = diag(R(θ), 1)`.
-fn rotated(c: &Matrix3<f64>, theta: f64) -> Matrix3<f64> {
-    let (s, co) = theta.sin_cos();
-    let j = Matrix3::new(co, -s, 0.0, s, co, 0.0, 0.0, 0.0, 1.0);
-    j * c * j.transpose()
-}
+use crate::slam::graph::pose2::rotated_covariance as rotated;
 
 impl RouteMap {
     /// The map of the live high level (module doc); validated.

@@ -8,6 +8,7 @@ use crate::slam::highlevel::loop_closure::LoopConfig;
 use crate::slam::highlevel::topo::Odometry;
 use crate::slam::lowlevel::estimate::LocalEstimate;
 use crate::slam::lowlevel::init::tests::{blobs, params, plane_pair};
+use nalgebra::Matrix3;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 fn odometry(x: f64, z: f64, theta: f64) -> Odometry {

@@ -39,7 +39,7 @@ use super::Estimator;
 use crate::slam::graph::Pose2;
 use crate::slam::highlevel::topo::GraphJob;
 use crate::slam::relocal::MapMatch;
-use nalgebra::{Matrix3, Vector2};
+use nalgebra::Vector2;
 
 /// The estimator's use of a route map.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -227,12 +227,7 @@ impl Route {
     }
 }
 
-/// `J·C·Jᵀ`, `J = diag(R(θ), 1)`.
-fn rotated(c: &Matrix3<f64>, theta: f64) -> Matrix3<f64> {
-    let (s, co) = theta.sin_cos();
-    let j = Matrix3::new(co, -s, 0.0, s, co, 0.0, 0.0, 0.0, 1.0);
-    j * c * j.transpose()
-}
+use crate::slam::graph::pose2::rotated_covariance as rotated;
 
 impl Route {
     /// Whether the next queries should go over the whole route (module doc).

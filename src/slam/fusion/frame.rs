@@ -32,12 +32,14 @@ use std::f64::consts::FRAC_PI_2;
 mod align;
 mod bias;
 mod doppler;
+mod heading;
 mod map;
 mod refusal;
 mod scale;
 mod step;
 mod white;
 use bias::Bias;
+use heading::heading_update;
 use refusal::RefusedRun;
 pub use refusal::{FusionReset, ResetCause};
 use scale::DopplerScale;
@@ -469,32 +471,6 @@ impl GpsFusion {
         let cov = i_kh * p * i_kh.transpose() + k * r * k.transpose();
         Some((x + k * nu, (cov + cov.transpose()) * 0.5))
     }
-}
-
-/// Kalman update of the planar pose by a heading measurement `ψ_m` of variance `r`:
-/// `h = [0 0 1]`, `S = P₂₂ + r`, `K = P·hᵀ/S`, `x ← x + K·ν`, `P ← P − K·S·Kᵀ`,
-/// `ν = wrap(ψ_m − ψ)`; refused (`false`) when `ν²/S > gate_chi2` (> 0): a course the vision
-/// contradicts (stale, or taken through a turn the vision saw) leaves the vision's heading.
-fn heading_update(
-    x: &mut Vector3<f64>,
-    p: &mut Matrix3<f64>,
-    psi_m: f64,
-    r: f64,
-    gate_chi2: f64,
-) -> bool {
-    let s = p[(2, 2)] + r;
-    if s.is_nan() || s <= 0.0 {
-        return false;
-    }
-    let nu = wrap_angle(psi_m - x.z);
-    if gate_chi2 > 0.0 && nu * nu / s > gate_chi2 {
-        return false;
-    }
-    let k = p.column(2) / s;
-    *x += k * nu;
-    *p -= k * s * k.transpose();
-    *p = (*p + p.transpose()) * 0.5;
-    true
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! Planar poses `(x, z, θ)` (thesis eq. 5.15-5.17) and their SE(2) algebra.
 
-use nalgebra::{Matrix2, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use std::f64::consts::{PI, TAU};
 
 /// A pose in the ground plane: position `(x, z)` in metres, heading `theta` in radians about the
@@ -24,6 +24,14 @@ pub fn wrap_angle(a: f64) -> f64 {
 }
 
 /// `R(θ) = [[cos θ, −sin θ], [sin θ, cos θ]]`.
+/// A planar pose covariance carried through a rotation of the plane by `θ`: `J·C·Jᵀ`,
+/// `J = diag(R(θ), 1)`.
+pub fn rotated_covariance(c: &Matrix3<f64>, theta: f64) -> Matrix3<f64> {
+    let (s, co) = theta.sin_cos();
+    let j = Matrix3::new(co, -s, 0.0, s, co, 0.0, 0.0, 0.0, 1.0);
+    j * c * j.transpose()
+}
+
 pub fn rotation(theta: f64) -> Matrix2<f64> {
     let (s, c) = theta.sin_cos();
     Matrix2::new(c, -s, s, c)

@@ -231,7 +231,9 @@ impl Topo {
             points_m,
         };
         let t = Instant::now();
-        let best = self.best_loop(&query, &mut out.attempts);
+        // `P^G` of the node, for the loop region and the map query (again after a loop edge).
+        let cov_q = self.global_covariance(node);
+        let best = self.best_loop(&query, &cov_q, &mut out.attempts);
         out.query_ms = t.elapsed().as_secs_f64() * 1e3;
         if let Some((candidate, c_from_q, covariance)) = best {
             let t = Instant::now();
@@ -252,7 +254,12 @@ impl Topo {
             }
             out.mlr_ms = t.elapsed().as_secs_f64() * 1e3;
         }
-        self.query_map(&query, &mut out);
+        let cov_q = if out.corrected.is_some() {
+            self.global_covariance(node)
+        } else {
+            cov_q
+        };
+        self.query_map(&query, &cov_q, &mut out);
         self.prints.push(query);
         out
     }
@@ -260,16 +267,13 @@ impl Topo {
     /// The stored route's query (module [`crate::slam::relocal`]): near the node's map-plane
     /// position with its global covariance rotated into the map's plane,
     /// `C' = R·C_xy·Rᵀ`, when the live frame is placed; over the whole route otherwise.
-    fn query_map(&mut self, q: &SiftPrint, out: &mut SiftOutcome) {
+    fn query_map(&mut self, q: &SiftPrint, cov_q: &Matrix3<f64>, out: &mut SiftOutcome) {
         if self.localiser.is_none() {
             return;
         }
         let prior = self.map_from_world.map(|t| {
             let at = t.compose(&self.nodes()[q.node]).translation();
-            let c = self
-                .global_covariance(q.node)
-                .fixed_view::<2, 2>(0, 0)
-                .into_owned();
+            let c = cov_q.fixed_view::<2, 2>(0, 0).into_owned();
             let r = t.rotation();
             (at, r * c * r.transpose())
         });
@@ -310,11 +314,11 @@ impl Topo {
     fn best_loop(
         &mut self,
         q: &SiftPrint,
+        cov_q: &Matrix3<f64>,
         attempts: &mut Vec<LoopAttempt>,
     ) -> Option<(usize, Pose2, Matrix3<f64>)> {
         let cfg = self.loops;
         let world_q = self.nodes()[q.node];
-        let cov_q = self.global_covariance(q.node);
         let cov_xy = cov_q.fixed_view::<2, 2>(0, 0).into_owned();
         let here = world_q.translation();
         let mut best: Option<(usize, Pose2, Matrix3<f64>, usize)> = None;
